@@ -1,0 +1,77 @@
+"""Config of the mesh front end (``clean-mesh``, ``attachments``, ``tori``).
+
+A subject with ``meshes`` gives its anatomy as surface meshes in one scan
+frame; the front-end stages derive the attachment points, torus centres, PCSA
+and the bone ellipse from them (thesis Section 8.2).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from msk_pipeline.config.base import Model, Vec3
+
+
+class RegionSpec(Model):
+    """A bounding region in the scan frame restricting where an attachment may be found.
+
+    Points count when they lie inside the axis-aligned box (any bound may be left out).
+    """
+
+    min_mm: tuple[float | None, float | None, float | None] = (None, None, None)
+    max_mm: tuple[float | None, float | None, float | None] = (None, None, None)
+
+
+class AttachmentSpec(Model):
+    """Where one part attaches: a footprint mesh, or contact with a bone inside a region."""
+
+    bone: Literal["humerus", "scapula", "clavicle"]
+    footprint: str | None = Field(default=None, description="footprint mesh file (optional)")
+    region: RegionSpec | None = None
+    region_name: str | None = Field(default=None, description="anatomical name, e.g. acromion")
+    contact_tolerance_mm: float = Field(default=2.0, gt=0)
+
+
+class PartMeshSpec(Model):
+    mesh: str = Field(description="muscle part envelope mesh")
+    origin: AttachmentSpec
+    insertion: AttachmentSpec
+
+
+class CleanMeshOptions(Model):
+    bone_edge_mm: float = Field(default=2.0, gt=0)
+    muscle_edge_mm: float = Field(default=2.0, gt=0)
+    footprint_edge_mm: float = Field(default=1.0, gt=0)
+    speck_fraction: float = Field(default=0.01, ge=0, lt=1,
+                                  description="drop components below this share of the largest's area")
+    smoothing_iterations: int = Field(default=10, ge=0)
+    max_hausdorff_mm: float = Field(default=1.0, gt=0)
+    max_volume_change: float = Field(default=0.02, gt=0, lt=1)
+
+
+class FrameOverrides(Model):
+    """Overrides of what the front end measures on the meshes (scan frame, mm)."""
+
+    gh_center_mm: Vec3 | None = None
+    humerus_axis: Vec3 | None = Field(default=None, description="unit vector, proximal to distal")
+    lateral: Vec3 | None = Field(default=None, description="scan-frame direction of subject lateral")
+    superior: Vec3 | None = None
+    posterior: Vec3 | None = None
+    humerus_cog_mm: Vec3 | None = None
+
+
+class MeshSubjectConfig(Model):
+    """Meshes of a subject, in one scan frame (paths relative to the subject file)."""
+
+    unit: Literal["mm", "cm", "m"] = "mm"
+    humerus: str
+    scapula: str
+    clavicle: str
+    parts: dict[str, PartMeshSpec] = Field(description="muscle part id -> meshes and attachments")
+    frames: FrameOverrides = FrameOverrides()
+    clean: CleanMeshOptions = CleanMeshOptions()
+    lines_per_cm2: float = Field(default=1.0, gt=0, description="thesis: one line per 1 cm2 of PCSA")
+    grid_spacing_mm: float = Field(default=1.0, gt=0, description="node spacing for k-means")
+    kmeans_inits: int = Field(default=10, ge=1)

@@ -1,0 +1,87 @@
+"""Run configs: subject, movement, model options and outputs of one run."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from msk_pipeline.config.base import Model
+
+PathModel = Literal["torus", "via_point", "straight", "obstacle_set"]
+
+
+class MovementConfig(Model):
+    """A movement of the humerus about the gleno-humeral centre.
+
+    ``kind`` abduction = elevation in the coronal plane, flexion = forward
+    elevation in the sagittal plane, extension = backward elevation in the
+    sagittal plane, elevation = elevation in the plane at ``plane_deg`` from the
+    coronal plane towards anterior (0 = abduction, 90 = flexion).  Angles are
+    sampled every ``step_deg`` from ``start_deg`` to ``stop_deg``; time follows
+    ``profile`` over ``duration_s``.
+    """
+
+    kind: Literal["abduction", "flexion", "extension", "elevation"]
+    plane_deg: float | None = Field(default=None, ge=-180, le=180)
+    start_deg: float = Field(default=0.0, ge=0, le=180)
+    stop_deg: float = Field(default=90.0, ge=0, le=180)
+    step_deg: float = Field(default=1.0, gt=0, le=45)
+    duration_s: float = Field(default=2.0, gt=0, description="time of the whole movement [s]")
+    profile: Literal["minimum_jerk", "linear"] = "minimum_jerk"
+
+    @model_validator(mode="after")
+    def _range(self):
+        if self.stop_deg <= self.start_deg:
+            raise ValueError(f"stop_deg ({self.stop_deg}) must be greater than start_deg "
+                             f"({self.start_deg})")
+        if self.kind == "elevation" and self.plane_deg is None:
+            raise ValueError("kind 'elevation' needs plane_deg")
+        if self.kind != "elevation" and self.plane_deg is not None:
+            raise ValueError(f"plane_deg is only for kind 'elevation', not {self.kind!r}")
+        if (self.stop_deg - self.start_deg) / self.step_deg > 100000:
+            raise ValueError("more than 100000 frames; increase step_deg")
+        return self
+
+    @property
+    def name(self) -> str:
+        return self.kind if self.kind != "elevation" else f"elevation_{self.plane_deg:g}"
+
+
+class PathConfig(Model):
+    model: PathModel = "torus"
+    bulging: bool = True
+    bone_correction: bool = True
+    arc_points: int = Field(default=16, ge=2, le=1000, description="points per arc in paths.npz")
+
+
+class DynamicsConfig(Model):
+    gravity_m_s2: float = Field(default=9.81, ge=0)
+    cost_exponent: float = Field(default=3.0, ge=1, description="p in sum (F/PCSA)^p (Eq. 8.1)")
+    enforce: Literal["all", "movement_axis"] = "all"
+    reserve_weight: float = Field(default=1.0e6, gt=0,
+                                  description="penalty on reserve torques, relative to the muscle cost")
+    include_passive: bool = True
+
+
+class MomentArmConfig(Model):
+    polynomial_order: int = Field(default=4, ge=1, le=8)
+    fd_step_deg: float = Field(default=0.05, gt=0, le=5)
+
+
+class OutputConfig(Model):
+    root: str = Field(default="../data/processed", description="folder of run folders, relative to the config")
+    reports: str = Field(default="../reports", description="folder of report folders, relative to the config")
+
+
+class RunConfig(Model):
+    """One run: ``msk STAGE run.yaml``."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    subject: str = Field(description="subject file, relative to this config")
+    movement: MovementConfig
+    paths: PathConfig = PathConfig()
+    dynamics: DynamicsConfig = DynamicsConfig()
+    moment_arms: MomentArmConfig = MomentArmConfig()
+    output: OutputConfig = OutputConfig()
+    seed: int = Field(default=0, ge=0)

@@ -1,0 +1,151 @@
+"""Subject files: the anatomy and the muscle parameters of one person.
+
+A subject gives its geometry either as tables (``muscles[].parts[].lines``,
+as the thesis does in Tables 8.2-8.4) or as meshes (``meshes``), from which the
+``clean-mesh``, ``attachments`` and ``tori`` stages derive the same tables.
+
+Frames (thesis Section 8.1, decided in docs/interpretation.md): the global
+frame has its origin at the gleno-humeral centre, X lateral, Y superior,
+Z posterior; the humerus frame has its origin at the humerus centre of
+gravity, X lateral, Y posterior, Z distal, and is parallel (up to that axis
+relabelling) to the global frame at rest.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from msk_pipeline.config.base import Model, Vec2, Vec3
+from msk_pipeline.config.mesh import MeshSubjectConfig
+
+
+class LineSpec(Model):
+    """One line of action: origin (global frame), insertion and torus centre (humerus frame)."""
+
+    id: str = Field(min_length=1)
+    origin_mm: Vec3
+    insertion_mm: Vec3
+    torus_mm: Vec3
+    torus_radius_mm: float | None = Field(default=None, gt=0,
+                                          description="override of Step II of Section 7.2")
+
+
+class HillSpec(Model):
+    """Hill-model parameters of a muscle part (thesis Table 8.7; derived values are computed)."""
+
+    c_fast: float = Field(ge=0, le=1, description="fraction of fast fibres [-]")
+    l_fib_m: float = Field(gt=0, description="fibre length at rest [m]")
+    c_mvl: float = Field(gt=1, description="ultimate force ratio at full lengthening [-]")
+    c_pe: float = Field(gt=0, description="passive shape parameter [-]")
+    c_sh: float = Field(gt=0, description="force-length shape parameter [-]")
+    l_ofib_m: float = Field(gt=0, description="rest length for the passive element [m]")
+    l_opt_m: float = Field(gt=0, description="optimal length [m]")
+    pe_max: float = Field(gt=0, description="elongation of the parallel element at F_max [-]")
+
+
+class PartSpec(Model):
+    """A muscle part (e.g. the acromial deltoid) and its lines."""
+
+    id: str = Field(min_length=1)
+    name: str = Field(min_length=1)
+    pcsa_cm2: float | None = Field(default=None, gt=0, description="Table 8.1; from the mesh if absent")
+    f_max_n: float = Field(gt=0, description="maximal force of the part, Table 8.6 [N]")
+    hill: HillSpec
+    n_lines: int | None = Field(default=None, ge=1, description="override of one line per 1 cm2 of PCSA")
+    lines: list[LineSpec] | None = None
+
+    @model_validator(mode="after")
+    def _lines_non_empty(self):
+        if self.lines is not None and len(self.lines) == 0:
+            raise ValueError(f"part {self.id} has zero lines; give at least one line or leave "
+                             "'lines' out to derive them from meshes")
+        return self
+
+
+class MuscleSpec(Model):
+    name: str = Field(min_length=1)
+    parts: list[PartSpec] = Field(min_length=1)
+
+
+class LayerSpec(Model):
+    """One elliptic cylinder of the upper-arm model (Table 8.5)."""
+
+    a_m: float = Field(gt=0, description="half width (along humerus X) [m]")
+    b_m: float = Field(gt=0, description="half depth (along humerus Y) [m]")
+    l_m: float = Field(gt=0, description="length [m]")
+    density_kg_m3: float | None = Field(default=None, gt=0)
+
+
+class SegmentSpec(Model):
+    """Upper-arm segment of nested elliptic cylinders (Eqs. 5.33-5.36)."""
+
+    skin: LayerSpec
+    soft_tissue: LayerSpec
+    bone: LayerSpec
+    canal: LayerSpec
+    mass_kg: float | None = Field(default=None, gt=0,
+                                  description="override of the mass computed from the cylinders")
+
+    @model_validator(mode="after")
+    def _nested(self):
+        order = [("skin", self.skin), ("soft_tissue", self.soft_tissue), ("bone", self.bone),
+                 ("canal", self.canal)]
+        for (n_out, out), (n_in, inn) in zip(order, order[1:]):
+            if inn.a_m > out.a_m or inn.b_m > out.b_m:
+                raise ValueError(f"layer {n_in} must fit inside layer {n_out} (a, b)")
+        for name, layer in order[:3]:
+            if layer.density_kg_m3 is None:
+                raise ValueError(f"layer {name} needs density_kg_m3")
+        return self
+
+
+class FramesSpec(Model):
+    """Where the frames sit (overrides of what the mesh front end would find)."""
+
+    gh_center_humerus_mm: Vec3 = Field(description="gleno-humeral centre in the humerus frame")
+    humerus_top_mm: Vec3 | None = Field(default=None,
+                                        description="top point of the humerus (Eq. 7.19), humerus frame")
+
+
+class BoneEllipseSpec(Model):
+    """The humerus section in the torus plane (Case A of Section 7.2, Eqs. 7.19-7.24)."""
+
+    center_mm: Vec2 | None = Field(default=None, description="x, y in the humerus frame; "
+                                   "default: x, y of frames.humerus_top_mm (Eq. 7.19)")
+    a_mm: float = Field(gt=0, description="semi-axis along humerus X [mm]")
+    b_mm: float = Field(gt=0, description="semi-axis along humerus Y [mm]")
+
+
+class SubjectConfig(Model):
+    name: str = Field(min_length=1)
+    description: str = ""
+    citation: str = ""
+    side: Literal["right", "left"] = "right"
+    origin_offset_mm: Vec3 = Field(default=(0.0, 0.0, 0.0),
+                                   description="added to every origin (global frame); see "
+                                               "docs/interpretation.md for the thesis subject")
+    frames: FramesSpec
+    segment: SegmentSpec
+    bone_ellipse: BoneEllipseSpec
+    muscles: list[MuscleSpec] = Field(min_length=1)
+    meshes: MeshSubjectConfig | None = None
+
+    @model_validator(mode="after")
+    def _geometry_given(self):
+        ids: set[str] = set()
+        for muscle in self.muscles:
+            for part in muscle.parts:
+                if part.lines is None and self.meshes is None:
+                    raise ValueError(f"part {part.id} has no lines and the subject has no meshes "
+                                     "to derive them from")
+                for line in part.lines or []:
+                    if line.id in ids:
+                        raise ValueError(f"line id {line.id} is used twice")
+                    ids.add(line.id)
+        return self
+
+    @property
+    def parts(self) -> list[PartSpec]:
+        return [p for m in self.muscles for p in m.parts]

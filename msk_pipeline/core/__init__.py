@@ -1,0 +1,1 @@
+"""The pure computational core: arrays and dataclasses in, arrays out; no files, no CLI."""

@@ -1,0 +1,1 @@
+"""Reading and writing artefacts: atomic writes, manifests, locks, meshes."""
