@@ -7,7 +7,7 @@ name: thesis_deltoid
 description: "Thesis subject, default reading: Table 8.2 origins raised by the offset fitted by scripts/fit_origin_offset.py"
 citation: "Havelkova L. Biomechanical musculoskeletal model (doctoral thesis), University of West Bohemia; Tables 8.1-8.7"
 side: right
-origin_offset_mm: [0, 45, 0]
+origin_offset_mm: [0, 45.15, 0]
 frames:
   # The torus centres (Table 8.4, z = -135.51 mm) lie in the horizontal plane through the
   # gleno-humeral centre (Section 8.2.3); the centre sits on the humerus long axis.

@@ -72,3 +72,159 @@ def g_bar_matrix(theta, psi) -> np.ndarray:
     Gb[..., 2, 0] = np.cos(theta)
     Gb[..., 2, 2] = 1.0
     return Gb
+
+
+# ---------------------------------------------------------------------------
+# Movements
+# ---------------------------------------------------------------------------
+
+from dataclasses import dataclass  # noqa: E402
+
+from msk_pipeline.core.model import A_REST  # noqa: E402
+
+#: Global axes of elevation (right-hand rotation that raises the arm of a right shoulder).
+#: Abduction: about +Z (posterior) moves the hanging arm (-Y) laterally (+X).
+#: Flexion: about +X moves it anteriorly (-Z).  Extension: about -X.
+ABDUCTION_AXIS = np.array([0.0, 0.0, 1.0])
+FLEXION_AXIS = np.array([1.0, 0.0, 0.0])
+
+
+def elevation_axis(kind: str, plane_deg: float | None = None) -> np.ndarray:
+    """Unit rotation axis (global) of an elevation movement.
+
+    ``plane_deg`` is measured from the coronal plane towards anterior: 0 gives
+    abduction, 90 forward flexion, -90 extension.
+
+    >>> elevation_axis("elevation", 90.0).round(12).tolist()
+    [1.0, 0.0, 0.0]
+    """
+    if kind == "abduction":
+        plane_deg = 0.0
+    elif kind == "flexion":
+        plane_deg = 90.0
+    elif kind == "extension":
+        plane_deg = -90.0
+    elif plane_deg is None:
+        raise ValueError("elevation needs plane_deg")
+    g = np.radians(plane_deg)
+    return np.array([np.sin(g), 0.0, np.cos(g)])
+
+
+def axis_angle_matrix(axis: np.ndarray, angle) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) about a fixed unit axis (Rodrigues)."""
+    angle = np.asarray(angle, dtype=float)
+    k = np.asarray(axis, dtype=float)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def euler_zxz_from_matrix(A: np.ndarray) -> np.ndarray:
+    """Z-X-Z Euler angles (phi, theta, psi) of rotation matrices (..., 3, 3), theta in [0, pi].
+
+    At the singularity (sin theta = 0) psi is set to 0.
+    """
+    theta = np.arccos(np.clip(A[..., 2, 2], -1.0, 1.0))
+    st = np.sin(theta)
+    regular = st > 1e-9
+    phi = np.where(regular, np.arctan2(A[..., 0, 2], -A[..., 1, 2]), np.arctan2(A[..., 1, 0], A[..., 0, 0]))
+    psi = np.where(regular, np.arctan2(A[..., 2, 0], A[..., 2, 1]), 0.0)
+    return np.stack([phi, theta, psi], axis=-1)
+
+
+def _profile(kind: str, tau: np.ndarray):
+    """Normalised position, velocity and acceleration of a time profile on tau in [0, 1]."""
+    if kind == "linear":
+        return tau, np.ones_like(tau), np.zeros_like(tau)
+    # minimum jerk: zero velocity and acceleration at both ends
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    ds = 30 * tau**2 * (1 - tau) ** 2
+    dds = 60 * tau * (1 - tau) * (1 - 2 * tau)
+    return s, ds, dds
+
+
+def _invert_profile(kind: str, sigma: np.ndarray) -> np.ndarray:
+    """tau with profile(tau) = sigma, by vectorised bisection (profiles are monotonic)."""
+    if kind == "linear":
+        return sigma.copy()
+    lo, hi = np.zeros_like(sigma), np.ones_like(sigma)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        below = _profile(kind, mid)[0] < sigma
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Humerus motion sampled at equal angle steps (F frames).
+
+    ``rotation`` maps humerus-frame vectors to global ones; ``omega`` and
+    ``alpha`` are global angular velocity [rad/s] and acceleration [rad/s^2].
+    """
+
+    movement: str
+    angles_deg: np.ndarray    # (F,) elevation angle from rest
+    time_s: np.ndarray        # (F,)
+    axis: np.ndarray          # (3,) global unit axis of elevation
+    elevation_rate: np.ndarray  # (F,) rad/s
+    elevation_acc: np.ndarray   # (F,) rad/s^2
+    euler: np.ndarray         # (F, 3) Z-X-Z angles of the humerus in the global frame, rad
+    euler_rate: np.ndarray    # (F, 3) rad/s (nan at the Euler singularity)
+    euler_acc: np.ndarray     # (F, 3) rad/s^2 (nan at the Euler singularity)
+    rotation: np.ndarray      # (F, 3, 3)
+    omega: np.ndarray         # (F, 3)
+    alpha: np.ndarray         # (F, 3)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.angles_deg)
+
+    def at_angles(self, angles_deg: np.ndarray) -> np.ndarray:
+        """Orientations (n, 3, 3) at arbitrary elevation angles of this movement (static)."""
+        return axis_angle_matrix(self.axis, np.radians(angles_deg)) @ A_REST
+
+
+def movement_kinematics(kind: str, *, start_deg: float = 0.0, stop_deg: float = 90.0,
+                        step_deg: float = 1.0, duration_s: float = 2.0,
+                        profile: str = "minimum_jerk", plane_deg: float | None = None,
+                        name: str | None = None) -> Kinematics:
+    """Kinematics of an elevation from ``start_deg`` to ``stop_deg`` in ``duration_s``.
+
+    Frames are spaced by ``step_deg`` in angle; the time of each frame comes from
+    inverting the time profile.  Orientation ``A = R(axis, e) A_REST``; its
+    Z-X-Z Euler angles (Eq. 5.9) and their rates follow from
+    ``omega = G theta_dot`` (Eq. 5.18) and ``alpha = G theta_ddot + G_dot theta_dot``.
+
+    >>> k = movement_kinematics("abduction", stop_deg=90, step_deg=1)
+    >>> k.n_frames, float(k.time_s[-1])
+    (91, 2.0)
+    """
+    n = int(round((stop_deg - start_deg) / step_deg))
+    angles = start_deg + step_deg * np.arange(n + 1)
+    angles[-1] = min(angles[-1], stop_deg)
+    span = np.radians(stop_deg - start_deg)
+    sigma = (angles - start_deg) / (stop_deg - start_deg)
+    tau = _invert_profile(profile, sigma)
+    tau[0], tau[-1] = 0.0, 1.0
+    _, ds, dds = _profile(profile, tau)
+    rate = span / duration_s * ds
+    acc = span / duration_s**2 * dds
+    axis = elevation_axis(kind, plane_deg)
+    rotation = axis_angle_matrix(axis, np.radians(angles)) @ A_REST
+    omega = rate[:, None] * axis
+    alpha = acc[:, None] * axis
+    euler = euler_zxz_from_matrix(rotation)
+    G = g_matrix(euler[:, 0], euler[:, 1])
+    regular = np.abs(np.sin(euler[:, 1])) > 1e-6
+    euler_rate = np.full_like(euler, np.nan)
+    euler_acc = np.full_like(euler, np.nan)
+    if regular.any():
+        euler_rate[regular] = np.linalg.solve(G[regular], omega[regular][..., None])[..., 0]
+        Gd = g_dot_matrix(euler[regular, 0], euler[regular, 1], euler_rate[regular, 0], euler_rate[regular, 1])
+        rhs = alpha[regular] - np.einsum("fij,fj->fi", Gd, euler_rate[regular])
+        euler_acc[regular] = np.linalg.solve(G[regular], rhs[..., None])[..., 0]
+    return Kinematics(movement=name or kind, angles_deg=angles, time_s=tau * duration_s, axis=axis,
+                      elevation_rate=rate, elevation_acc=acc, euler=euler, euler_rate=euler_rate,
+                      euler_acc=euler_acc, rotation=rotation, omega=omega, alpha=alpha)

@@ -88,10 +88,3 @@ class ShoulderModel:
         """
         p = np.einsum("fji,...j->f...i", rotation, points_g)
         return p + self.gh_h
-
-    def to_global(self, points_h: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-        """Humerus-frame points (F, ..., 3) or (..., 3) to global, for orientations (F, 3, 3)."""
-        rel = np.asarray(points_h) - self.gh_h
-        if rel.ndim >= 2 and rel.shape[0] == rotation.shape[0] and rel.ndim > 2:
-            return np.einsum("fij,f...j->f...i", rotation, rel)
-        return np.einsum("fij,...j->f...i", rotation, rel)

@@ -1,0 +1,53 @@
+# msk-pipeline: every target sets up .venv from pyproject.toml on first use.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+SYNTH  := data/raw/synthetic_shoulder/.complete
+RUNS   := abduction flexion
+PYTEST_ARGS ?=
+
+.PHONY: all setup run test bench reproduce synth browser docs clean
+
+all: run
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[test,dask]"
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+# The bundled raw subject is generated, deterministically, not stored.
+$(SYNTH): $(STAMP) msk_pipeline/mesh/synth.py scripts/make_synthetic_subject.py
+	$(BIN)/python scripts/make_synthetic_subject.py --out data/raw/synthetic_shoulder
+synth: $(SYNTH)
+
+## The main job: the pipeline on the bundled subject, both movements, with reports.
+run: $(STAMP) $(SYNTH)
+	for r in $(RUNS); do $(BIN)/msk run configs/$$r.yaml || exit 1; done
+	$(BIN)/python scripts/make_reproduction.py
+
+## The test suite (what CI runs).
+test: $(STAMP) browser
+	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
+
+## Headless Chromium for the report test (Debian package; skipped by the test when absent).
+browser:
+	@command -v chromium >/dev/null 2>&1 || { command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ] && \
+	  (apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+	  || echo "chromium not installed: the browser test will be skipped"; }
+
+## Speed and memory figures (BENCH name=value unit).
+bench: $(STAMP) $(SYNTH)
+	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
+
+## Regenerate every report and the reproduction document from scratch.
+reproduce: $(STAMP) $(SYNTH)
+	for r in $(RUNS) abduction_literal flexion_literal; do $(BIN)/msk run --force configs/$$r.yaml || exit 1; done
+	$(BIN)/python scripts/fit_origin_offset.py
+	$(BIN)/python scripts/make_reproduction.py
+
+clean:
+	rm -rf data/processed/*/ reports/*/ data/raw/synthetic_shoulder

@@ -1,0 +1,188 @@
+"""Command-line interface: ``msk STAGE CONFIG`` for each stage, and ``msk run CONFIG``.
+
+A thin layer over :mod:`msk_pipeline.stages`: it loads and validates the run
+config, takes the output folder's lock, runs the stage, prints the
+diagnostics and logs to ``<run folder>/msk.log``.  Bad input ends with a
+one-line error and exit code 2; ``--debug`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import logging
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from msk_pipeline import __version__
+from msk_pipeline.errors import DegenerateError, MskError
+from msk_pipeline.pipeline import STAGE_BY_NAME, STAGES, has_meshes, is_fresh, run_stage
+
+log = logging.getLogger("msk")
+EXIT_USER_ERROR = 2
+EXIT_INTERNAL = 1
+
+
+class Context:
+    def __init__(self, verbose: int, quiet: bool, debug: bool, strict: bool, wait: float):
+        self.verbose, self.quiet, self.debug, self.strict, self.wait = verbose, quiet, debug, strict, wait
+
+
+def _setup_console_logging(ctx: Context) -> None:
+    level = logging.WARNING if ctx.quiet else (logging.DEBUG if ctx.verbose > 1 else logging.INFO)
+    root = logging.getLogger("msk")
+    root.setLevel(logging.DEBUG)
+    for h in list(root.handlers):
+        root.removeHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setLevel(level)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    root.addHandler(handler)
+
+
+def _file_logging(folder: Path) -> logging.Handler:
+    folder.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(folder / "msk.log", encoding="utf-8")
+    handler.setLevel(logging.DEBUG)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+    logging.getLogger("msk").addHandler(handler)
+    log.debug("command: %s", shlex.join(["msk", *sys.argv[1:]]))
+    import numpy, scipy, trimesh  # noqa: E401
+    log.debug("versions: msk-pipeline %s, python %s, numpy %s, scipy %s, trimesh %s", __version__,
+              platform.python_version(), numpy.__version__, scipy.__version__, trimesh.__version__)
+    return handler
+
+
+def _report_diagnostics(ctx: Context, stage: str, diag) -> None:
+    if not diag:
+        return
+    for line in diag.summary():
+        log.warning("warning: %s: %s", stage, line)
+    if ctx.strict:
+        raise DegenerateError(f"{stage}: {len(diag.items)} degenerate case(s) and --strict is set; "
+                              f"first: {diag.items[0]['message']}")
+
+
+def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = True, **kwargs) -> None:
+    from msk_pipeline.config.load import load_run_config
+    from msk_pipeline.io.lock import folder_lock
+
+    run = load_run_config(config)
+    handler = _file_logging(run.folder)
+    try:
+        with folder_lock(run.folder, timeout_s=ctx.wait):
+            for name in stage_names:
+                stage = STAGE_BY_NAME[name]
+                if stage.needs_meshes and not has_meshes(run):
+                    log.info("%s: subject %s gives its geometry as tables; nothing to do", name, run.subject.name)
+                    continue
+                if not force and is_fresh(run, stage):
+                    log.info("%s: up to date", name)
+                    continue
+                written, diag, seconds = run_stage(run, stage, **(kwargs if name == "sensitivity" else {}))
+                log.info("%s: wrote %d artefact(s) in %.2f s to %s", name, len(written), seconds, run.folder)
+                for path in written:
+                    log.debug("  %s", path)
+                _report_diagnostics(ctx, name, diag)
+    finally:
+        logging.getLogger("msk").removeHandler(handler)
+        handler.close()
+
+
+def _guard(ctx: Context, fn, *args, **kwargs) -> None:
+    try:
+        fn(*args, **kwargs)
+    except MskError as exc:
+        if ctx.debug:
+            raise
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_USER_ERROR)
+    except KeyboardInterrupt:
+        click.echo("interrupted", err=True)
+        sys.exit(130)
+    except Exception as exc:  # an internal error: one line unless --debug
+        if ctx.debug:
+            raise
+        click.echo(f"internal error: {exc.__class__.__name__}: {exc} (rerun with --debug for the traceback)",
+                   err=True)
+        sys.exit(EXIT_INTERNAL)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="msk")
+@click.option("-v", "--verbose", count=True, help="More output (-vv for debug messages).")
+@click.option("-q", "--quiet", is_flag=True, help="Only warnings and errors.")
+@click.option("--debug", is_flag=True, help="Show tracebacks of errors.")
+@click.option("--strict", is_flag=True, help="Turn degenerate-numerics warnings into errors.")
+@click.option("--wait", type=float, default=0.0, show_default=True,
+              help="Seconds to wait for another run holding the output folder.")
+@click.pass_context
+def cli(click_ctx, verbose, quiet, debug, strict, wait):
+    """msk-pipeline: shoulder muscle paths, forces and moment arms with the torus-obstacle method.
+
+    Every stage takes a run config (YAML) naming the subject, the movement,
+    the model options and the output folder (data/processed/<name>/ by
+    default).  Stages pass CSV/NPZ artefacts to each other through that
+    folder; `msk run CONFIG` runs them all and skips what is up to date.
+    """
+    ctx = Context(verbose, quiet, debug, strict, wait)
+    click_ctx.obj = ctx
+    _setup_console_logging(ctx)
+
+
+def _stage_command(stage):
+    @click.argument("config", type=click.Path(dir_okay=False))
+    @click.pass_obj
+    def command(ctx: Context, config: str):
+        _guard(ctx, _execute, ctx, config, [stage.name])
+
+    command.__doc__ = f"{stage.help}\n\nCONFIG is a run config (YAML)."
+    return command
+
+
+for _stage in STAGES:
+    if _stage.name == "sensitivity":
+        continue
+    cli.command(_stage.name, help=f"{_stage.help} CONFIG is a run config (YAML).")(_stage_command(_stage))
+
+
+@cli.command("sensitivity")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--jobs", type=int, default=None, help="Local worker processes (default: all cores).")
+@click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:8786.")
+@click.option("--no-resume", is_flag=True, help="Ignore partial results of an earlier run.")
+@click.pass_obj
+def sensitivity_command(ctx: Context, config, jobs, scheduler, no_resume):
+    """One-at-a-time (thesis Table 9.3), Sobol and Morris sensitivity of the line forces.
+
+    Writes sensitivity_oat.csv, sensitivity_sobol.csv, sensitivity_morris.csv and plots.
+    CONFIG is a run config (YAML) with an optional `sensitivity:` section.
+    """
+    _guard(ctx, _execute, ctx, config, ["sensitivity"], jobs=jobs, scheduler=scheduler, resume=not no_resume)
+
+
+@cli.command("run")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--force", is_flag=True, help="Rerun every stage even if its outputs are up to date.")
+@click.option("--with-sensitivity", is_flag=True, help="Also run the sensitivity stage.")
+@click.pass_obj
+def run_command(ctx: Context, config, force, with_sensitivity):
+    """Run all stages: clean-mesh, attachments, tori, simulate, moment-arms, validate.
+
+    Only stages whose inputs changed are rerun (like make); --force reruns all.
+    """
+    names = [s.name for s in STAGES if s.name != "sensitivity" or with_sensitivity]
+    t0 = time.perf_counter()
+    _guard(ctx, _execute, ctx, config, names, force=force)
+    log.info("done in %.1f s", time.perf_counter() - t0)
+
+
+def main() -> None:  # console script
+    cli(prog_name="msk")
+
+
+if __name__ == "__main__":
+    main()

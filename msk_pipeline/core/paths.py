@@ -1,0 +1,127 @@
+"""Muscle paths of all lines over all frames, for the three path models.
+
+* ``torus``: the torus-obstacle method (Eq. 7.11) with optional bulging and
+  bone-ellipse correction (Section 7.2);
+* ``via_point``: straight segments origin -> torus centre -> insertion, the
+  centre fixed on the humerus (no bulging);
+* ``straight``: origin -> insertion.
+
+Each returns a :class:`PathResult` with the lengths and the line of action
+on the humerus: the point where the line leaves the humerus-fixed part of its
+path and the unit direction of the force on the humerus (towards the origin).
+For the ``obstacle_set`` model see :mod:`msk_pipeline.core.obstacle_set`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from msk_pipeline.core.bulging import FLAG_BONE_SHIFT, bone_correction, bulged_centres, part_midpoints
+from msk_pipeline.core.model import A_REST, ShoulderModel
+from msk_pipeline.core.torus import wrap_side
+
+PATH_MODELS = ("torus", "via_point", "straight", "obstacle_set")
+
+
+@dataclass(frozen=True)
+class PathResult:
+    """Paths of n lines over F frames (SI units, global frame unless named ``_h``)."""
+
+    model: str
+    lengths: np.ndarray         # (F, n) m
+    action_point: np.ndarray    # (F, n, 3) m, where the line's force acts on the humerus
+    action_dir: np.ndarray      # (F, n, 3) unit, direction of that force (towards the origin)
+    points: np.ndarray          # (F, n, K, 3) m, polyline of each path, origin first
+    tori_h: np.ndarray          # (F, n, 3) m, torus centres used (humerus frame); nan if none
+    k_bulge: np.ndarray         # (F, n) K of Eq. 7.13 (1 where bulging is off)
+    flags: np.ndarray           # (F, n) int bit flags (core.torus / core.bulging FLAG_*)
+
+    @property
+    def arms(self) -> np.ndarray:
+        """Moment about the GH centre per newton of tension, r x u, (F, n, 3) m."""
+        return np.cross(self.action_point, self.action_dir)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def _torus_lengths(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.ndarray,
+                   radius: np.ndarray):
+    side_o = wrap_side(origin_h - centres, radius)
+    side_i = wrap_side(insertion_h - centres, radius)
+    return side_o, side_i, side_o.length + side_i.length
+
+
+def rest_lengths(model: ShoulderModel, path_model: str = "torus") -> np.ndarray:
+    """Lengths (n,) at the rest position (L_orig of Step III, Section 7.2)."""
+    return compute_paths(model, A_REST[None], path_model=path_model, bulging=False).lengths[0]
+
+
+def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str = "torus",
+                  bulging: bool = True, bone_correction_on: bool = True, arc_points: int = 8,
+                  obstacles=None) -> PathResult:
+    """Paths for humerus orientations ``rotation`` (F, 3, 3).
+
+    >>> from msk_pipeline.core.model import A_REST
+    >>> import numpy as np
+    >>> from msk_pipeline.core.testing import two_line_model
+    >>> r = compute_paths(two_line_model(), A_REST[None], path_model="straight")
+    >>> r.lengths.shape
+    (1, 2)
+    """
+    rotation = np.asarray(rotation, dtype=float)
+    n_frames, n = rotation.shape[0], model.n_lines
+    origin_h = model.to_humerus(model.origin_g, rotation)               # (F, n, 3)
+    insertion_h = np.broadcast_to(model.insertion_h, origin_h.shape)
+    flags = np.zeros((n_frames, n), dtype=np.int64)
+    k_bulge = np.ones((n_frames, n))
+    if path_model == "obstacle_set":
+        from msk_pipeline.core.obstacle_set import obstacle_set_paths
+        return obstacle_set_paths(model, rotation, obstacles=obstacles, arc_points=arc_points)
+    if path_model == "straight":
+        lengths = np.linalg.norm(origin_h - insertion_h, axis=-1)
+        point_h = insertion_h
+        dir_h = _unit(origin_h - insertion_h)
+        points_h = np.stack([origin_h, insertion_h], axis=2)
+        tori = np.full((n_frames, n, 3), np.nan)
+    elif path_model == "via_point":
+        c = np.broadcast_to(model.torus_h, origin_h.shape)
+        lengths = np.linalg.norm(origin_h - c, axis=-1) + np.linalg.norm(c - insertion_h, axis=-1)
+        point_h = c
+        dir_h = _unit(origin_h - c)
+        points_h = np.stack([origin_h, c, insertion_h], axis=2)
+        tori = np.array(c)
+    elif path_model == "torus":
+        centres = np.broadcast_to(model.torus_h, origin_h.shape)
+        if bulging:
+            l_orig = rest_lengths(model, "torus")
+            _, _, l_now = _torus_lengths(origin_h, insertion_h, centres, model.torus_radius)
+            k_bulge = l_orig / l_now
+            n_parts = len(model.part_ids)
+            centres = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts)
+            if bone_correction_on:
+                mids = part_midpoints(model.torus_h, model.part_index, n_parts)
+                centres, moved = bone_correction(centres, model.part_index, mids, model.bone_ellipse)
+                flags |= moved * FLAG_BONE_SHIFT
+        side_o, side_i, lengths = _torus_lengths(origin_h, insertion_h, centres, model.torus_radius)
+        flags |= side_o.flags | side_i.flags
+        point_h = side_o.tangent_point + centres
+        dir_h = side_o.direction
+        arc_o = side_o.arc_points(arc_points) + centres[:, :, None, :]
+        arc_i = side_i.arc_points(arc_points)[:, :, ::-1] + centres[:, :, None, :]
+        points_h = np.concatenate([origin_h[:, :, None], arc_o, arc_i[:, :, 1:], insertion_h[:, :, None]],
+                                  axis=2)
+        tori = np.array(centres)
+    else:
+        raise ValueError(f"unknown path model {path_model!r}; expected one of {PATH_MODELS}")
+    rel = points_h - model.gh_h
+    points_g = np.einsum("fij,fnkj->fnki", rotation, rel)
+    action_point = np.einsum("fij,fnj->fni", rotation, point_h - model.gh_h)
+    action_dir = np.einsum("fij,fnj->fni", rotation, dir_h)
+    return PathResult(model=path_model, lengths=lengths, action_point=action_point,
+                      action_dir=action_dir, points=points_g, tori_h=tori, k_bulge=k_bulge,
+                      flags=flags)

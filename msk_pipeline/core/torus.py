@@ -1,0 +1,142 @@
+"""The torus-obstacle wrapping of one side of a line (thesis Section 7.1, Steps I-V).
+
+For an attachment ``P`` given in the torus frame (origin at the torus centre
+``C``, axes parallel to the bone frame, torus in the local X-Y plane) and a
+torus of radius ``R`` (major radius = minor radius), the path from ``P`` to
+``C`` is a straight segment tangent to the sphere of radius ``R`` centred on
+the tube's centre circle in the direction of ``P`` (Step I), then an arc of
+that sphere's great circle through ``C`` (Steps II-IV).  Everything is
+vectorised over any leading shape.
+
+Decisions on the damaged equations (docs/interpretation.md):
+
+* Eq. 7.7 offers two tangent points; the one taken is the one whose
+  tangent-plus-arc path is shortest, which is the shortest path from ``P`` to
+  ``C`` that does not enter the circle.  It coincides with the case split by
+  the sign of ``P_cY`` and stays continuous when ``P`` crosses the torus plane.
+* Eq. 7.9: the arc is ``R * acos(1 - c^2 / (2 R^2))`` for the chord ``c``;
+  here the arc angle comes from ``atan2`` of the tangent point, which is the
+  same for arcs up to pi and stays accurate near 0 and pi.
+* Eq. 7.10: ``Q_s = [Q_cX (-u_X), Q_cX (-u_Y), Q_cY]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Flags of degenerate geometry (bit mask), kept per line and frame.
+FLAG_INSIDE = 1      # the attachment lies inside the wrapping sphere: tangent undefined
+FLAG_ON_AXIS = 2     # the attachment lies on the torus axis: wrapping plane undefined
+
+_TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class WrapSide:
+    """One side of a wrapped line, arrays of the leading shape ``S``."""
+
+    straight: np.ndarray   # S, length of the straight segment P -> Q [m]
+    arc: np.ndarray        # S, length of the arc Q -> C [m]
+    tangent_point: np.ndarray  # S + (3,), Q in the torus frame
+    direction: np.ndarray  # S + (3,), unit vector at Q pointing back along the path to P
+    arc_start: np.ndarray  # S, angle of Q in the circle plane [rad]
+    arc_sweep: np.ndarray  # S, signed angle swept from Q to C [rad]
+    sphere_center: np.ndarray  # S + (3,), O_s in the torus frame
+    e1: np.ndarray         # S + (3,), circle-plane axis (towards C from O_s)
+    flags: np.ndarray      # S, int
+
+    @property
+    def length(self) -> np.ndarray:
+        return self.straight + self.arc
+
+    def arc_points(self, n: int) -> np.ndarray:
+        """Points of the arc from Q to C, shape S + (n, 3), in the torus frame."""
+        t = np.linspace(0.0, 1.0, n)
+        ang = self.arc_start[..., None] + self.arc_sweep[..., None] * t       # S + (n,)
+        r = np.linalg.norm(self.tangent_point - self.sphere_center, axis=-1)[..., None, None]
+        e2 = np.array([0.0, 0.0, 1.0])
+        return (self.sphere_center[..., None, :]
+                + r * (np.cos(ang)[..., None] * self.e1[..., None, :] + np.sin(ang)[..., None] * e2))
+
+
+def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
+    """Wrap from attachment ``p_t`` (S + (3,), torus frame) to the torus centre.
+
+    >>> import numpy as np
+    >>> side = wrap_side(np.array([0.0, 0.0, 0.0]) + [0.05, 0.0, 0.05], np.array(0.05))
+    >>> round(float(side.length), 6) == round(np.pi * 0.05 / 2, 6)   # P on the sphere's top
+    True
+    """
+    p_t = np.asarray(p_t, dtype=float)
+    R = np.broadcast_to(np.asarray(radius, dtype=float), p_t.shape[:-1])
+    d = np.hypot(p_t[..., 0], p_t[..., 1])
+    on_axis = d <= 1e-12 * np.maximum(R, 1e-300)
+    safe_d = np.where(on_axis, 1.0, d)
+    ux = np.where(on_axis, 1.0, p_t[..., 0] / safe_d)
+    uy = np.where(on_axis, 0.0, p_t[..., 1] / safe_d)
+    # Step II: circle coordinates, centre O_s at the origin, C at (R, 0)
+    px = R - d
+    py = p_t[..., 2]
+    r2 = px * px + py * py
+    inside = r2 < R * R * (1.0 - 1e-12)
+    s = np.sqrt(np.maximum(r2 - R * R, 0.0))
+    safe_r2 = np.where(r2 > 0, r2, 1.0)
+    # Step III: the two tangent points (Eq. 7.7 without the lost brackets)
+    cands = []
+    for sign in (1.0, -1.0):
+        qx = (px * R * R - sign * R * py * s) / safe_r2
+        qy = (py * R * R + sign * R * px * s) / safe_r2
+        # sense of travel P -> Q continued along the circle: sign of cross(Q, Q - P)
+        cross = qx * (qy - py) - qy * (qx - px)
+        theta_q = np.arctan2(qy, qx)
+        ccw = cross > 0
+        sweep = np.where(ccw, np.mod(-theta_q, _TWO_PI), -np.mod(theta_q, _TWO_PI))
+        cands.append((qx, qy, theta_q, sweep))
+    (qx1, qy1, th1, sw1), (qx2, qy2, th2, sw2) = cands
+    take1 = np.abs(sw1) <= np.abs(sw2)
+    qx = np.where(take1, qx1, qx2)
+    qy = np.where(take1, qy1, qy2)
+    theta_q = np.where(take1, th1, th2)
+    sweep = np.where(take1, sw1, sw2)
+    # Degenerate: P inside the sphere.  The wrapping circle is shrunk to the circle through
+    # C, centred on the same ray, that passes through P: radius R' = (d^2 + z^2) / (2 d) < R,
+    # so the band lies on it from P to C (no straight part).  Continuous with the regular case
+    # at |P_c| = R; flagged (docs/interpretation.md).
+    r_in = np.where(inside, (d * d + py * py) / (2.0 * safe_d), R)
+    # circle coordinates of P about the shrunk centre (C at (r_in, 0))
+    px_in = r_in - d
+    th_in = np.arctan2(py, px_in)
+    qx = np.where(inside, px_in, qx)
+    qy = np.where(inside, py, qy)
+    theta_q = np.where(inside, th_in, theta_q)
+    sweep = np.where(inside, -th_in, sweep)
+    straight = np.where(inside, 0.0, s)
+    R = r_in
+    arc = R * np.abs(sweep)
+    # Step V: back to the torus frame; e1 = -u points from O_s towards C
+    zeros = np.zeros_like(d)
+    u3 = np.stack([ux, uy, zeros], axis=-1)
+    e1 = -u3
+    centre = R[..., None] * u3
+    e2 = np.array([0.0, 0.0, 1.0])
+    q_t = centre + qx[..., None] * e1 + qy[..., None] * e2
+    # direction at Q pointing back towards P: the circle tangent against the sense of travel
+    travel_sign = np.sign(sweep)[..., None]
+    tangent = -np.sin(theta_q)[..., None] * e1 + np.cos(theta_q)[..., None] * e2   # d/dtheta
+    back = -travel_sign * tangent
+    to_p = p_t - q_t
+    n_to_p = np.linalg.norm(to_p, axis=-1, keepdims=True)
+    use_chord = n_to_p[..., 0] > 1e-9 * np.maximum(R, 1e-300)
+    direction = np.where(use_chord[..., None], to_p / np.where(n_to_p > 0, n_to_p, 1.0), back)
+    flags = inside.astype(np.int64) * FLAG_INSIDE + on_axis.astype(np.int64) * FLAG_ON_AXIS
+    return WrapSide(straight=straight, arc=arc, tangent_point=q_t, direction=direction,
+                    arc_start=theta_q, arc_sweep=sweep, sphere_center=centre, e1=e1, flags=flags)
+
+
+def arc_length_law_of_cosines(q_t: np.ndarray, c_t: np.ndarray, radius) -> np.ndarray:
+    """Arc length from the chord (Eq. 7.9 as restored): ``R acos(1 - c^2 / (2 R^2))``."""
+    c2 = np.sum((np.asarray(q_t) - np.asarray(c_t)) ** 2, axis=-1)
+    R = np.asarray(radius, dtype=float)
+    return R * np.arccos(np.clip(1.0 - c2 / (2.0 * R * R), -1.0, 1.0))

@@ -1,0 +1,145 @@
+"""Build the :class:`~msk_pipeline.core.model.ShoulderModel` of a run.
+
+Geometry comes from the subject's tables (thesis Tables 8.2-8.4) or, for a
+subject given as meshes, from the artefacts of the ``attachments`` and
+``tori`` stages in the run folder.  A part's F_max (Table 8.6) and PCSA
+(Table 8.1) are shared equally among its lines (docs/interpretation.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from msk_pipeline.config.load import Run
+from msk_pipeline.config.subject import SubjectConfig
+from msk_pipeline.core.model import BoneEllipse, HillParameters, Segment, ShoulderModel
+from msk_pipeline.errors import ArtefactError, ConfigError
+from msk_pipeline.io.manifest import RunFolder
+
+MM = 1e-3
+
+
+def segment_of(subject: SubjectConfig) -> tuple[Segment, list[dict]]:
+    """Upper-arm mass and inertia from the nested elliptic cylinders (Eqs. 5.33-5.36)."""
+    from msk_pipeline.core.inertia import segment_from_layers
+
+    s = subject.segment
+    segment, table = segment_from_layers(s.skin, s.soft_tissue, s.bone, s.canal)
+    if s.mass_kg is not None:   # a measured mass overrides the cylinders, inertia scaled with it
+        scale = s.mass_kg / segment.mass
+        segment = Segment(mass=s.mass_kg, inertia_cog=segment.inertia_cog * scale)
+    return segment, table
+
+
+def _hill(subject: SubjectConfig, part_of_line: list[int], n_per_part: np.ndarray) -> HillParameters:
+    parts = subject.parts
+    idx = np.asarray(part_of_line)
+
+    def col(get):
+        return np.array([get(parts[i]) for i in idx], dtype=float)
+
+    return HillParameters(
+        f_max=col(lambda p: p.f_max_n) / n_per_part[idx],
+        c_fast=col(lambda p: p.hill.c_fast), l_fib=col(lambda p: p.hill.l_fib_m),
+        c_mvl=col(lambda p: p.hill.c_mvl), c_pe=col(lambda p: p.hill.c_pe),
+        c_sh=col(lambda p: p.hill.c_sh), l_ofib=col(lambda p: p.hill.l_ofib_m),
+        l_opt=col(lambda p: p.hill.l_opt_m), pe_max=col(lambda p: p.hill.pe_max))
+
+
+def model_from_tables(subject: SubjectConfig, *, origin_offset_mm=None) -> ShoulderModel:
+    """The model of a subject whose lines are given as tables."""
+    offset = np.asarray(subject.origin_offset_mm if origin_offset_mm is None else origin_offset_mm) * MM
+    ids, part_of_line, origin, insertion, torus, radius = [], [], [], [], [], []
+    for p_i, part in enumerate(subject.parts):
+        for line in part.lines or []:
+            ids.append(line.id)
+            part_of_line.append(p_i)
+            origin.append(np.asarray(line.origin_mm) * MM + offset)
+            insertion.append(np.asarray(line.insertion_mm) * MM)
+            torus.append(np.asarray(line.torus_mm) * MM)
+            radius.append(np.nan if line.torus_radius_mm is None else line.torus_radius_mm * MM)
+    pcsa = [p.pcsa_cm2 for p in subject.parts]
+    return _assemble(subject, ids, part_of_line, np.array(origin), np.array(insertion), np.array(torus),
+                     np.array(radius), pcsa_cm2=pcsa,
+                     gh_h=np.asarray(subject.frames.gh_center_humerus_mm) * MM,
+                     top_h=None if subject.frames.humerus_top_mm is None
+                     else np.asarray(subject.frames.humerus_top_mm) * MM,
+                     ellipse=None)
+
+
+def _assemble(subject, ids, part_of_line, origin_g, insertion_h, torus_h, radius, *, pcsa_cm2, gh_h,
+              top_h, ellipse) -> ShoulderModel:
+    parts = subject.parts
+    idx = np.asarray(part_of_line, dtype=int)
+    n_per_part = np.bincount(idx, minlength=len(parts)).astype(float)
+    for p_i, part in enumerate(parts):
+        if n_per_part[p_i] == 0:
+            raise ConfigError(f"part {part.id} has zero lines", field=f"muscles.parts.{part.id}")
+        if pcsa_cm2[p_i] is None:
+            raise ConfigError(f"part {part.id} has no PCSA (pcsa_cm2) and no pcsa.csv from meshes",
+                              field=f"muscles.parts.{part.id}.pcsa_cm2")
+    # Step II of Section 7.2: R = |z_torus - z_origin| in the humerus frame at rest
+    from msk_pipeline.core.model import A_REST
+    origin_rest_h = origin_g @ A_REST + gh_h
+    step2 = np.abs(torus_h[:, 2] - origin_rest_h[:, 2])
+    radius = np.where(np.isnan(radius), step2, radius)
+    if np.any(radius <= 0):
+        bad = [ids[i] for i in np.flatnonzero(radius <= 0)]
+        raise ConfigError(f"torus radius is zero for {bad}: the origin lies in the torus plane")
+    if ellipse is None:
+        be = subject.bone_ellipse
+        if be.center_mm is not None:
+            centre = np.asarray(be.center_mm) * MM
+        elif top_h is not None:
+            centre = top_h[:2]              # Eq. 7.19: x, y of the humerus top point
+        else:
+            centre = gh_h[:2]
+        ellipse = BoneEllipse(center=centre, a=be.a_mm * MM, b=be.b_mm * MM)
+    segment, _ = segment_of(subject)
+    pcsa_line = np.array([pcsa_cm2[i] for i in idx]) * 1e-4 / n_per_part[idx]
+    return ShoulderModel(
+        line_ids=tuple(ids), part_ids=tuple(p.id for p in parts), part_index=idx,
+        origin_g=origin_g, insertion_h=insertion_h, torus_h=torus_h, torus_radius=radius, gh_h=gh_h,
+        pcsa=pcsa_line, hill=_hill(subject, list(idx), n_per_part), segment=segment,
+        bone_ellipse=ellipse)
+
+
+def model_from_artefacts(run: Run) -> ShoulderModel:
+    """The model of a mesh subject, from attachments.csv, tori.csv, pcsa.csv, bone_ellipse.csv."""
+    folder = RunFolder(run.folder)
+    att = folder.read_csv("attachments.csv", expect_stage="attachments")
+    tori = folder.read_csv("tori.csv", expect_stage="tori")
+    pcsa = folder.read_csv("pcsa.csv", expect_stage="attachments")
+    ell = folder.read_csv("bone_ellipse.csv", expect_stage="tori")
+    frames = folder.read_csv("frames.csv", expect_stage="attachments")
+    subject = run.subject
+    part_pos = {p.id: i for i, p in enumerate(subject.parts)}
+    merged = att.merge(tori, on=["line_id", "part"], how="inner", validate="one_to_one")
+    if len(merged) != len(att):
+        raise ArtefactError("attachments.csv and tori.csv do not name the same lines",
+                            file=str(run.folder / "tori.csv"))
+    unknown = sorted(set(merged["part"]) - set(part_pos))
+    if unknown:
+        raise ArtefactError(f"parts {unknown} are not in the subject file", file=str(run.folder / "attachments.csv"))
+    merged = merged.assign(_p=merged["part"].map(part_pos)).sort_values(["_p", "line_id"], kind="stable")
+    xyz = ["x_mm", "y_mm", "z_mm"]
+    origin = merged[[f"origin_{a}" for a in "xyz"]].to_numpy(float) * MM
+    insertion = merged[[f"insertion_{a}" for a in "xyz"]].to_numpy(float) * MM
+    torus = merged[xyz].to_numpy(float) * MM
+    radius = merged["radius_mm"].to_numpy(float) * MM
+    pcsa_by_part = dict(zip(pcsa["part"], pcsa["pcsa_cm2"]))
+    pcsa_cm2 = [p.pcsa_cm2 if p.pcsa_cm2 is not None else pcsa_by_part.get(p.id) for p in subject.parts]
+    fr = dict(zip(frames["name"], frames[["x_mm", "y_mm", "z_mm"]].to_numpy(float) * MM))
+    row = ell.iloc[0]
+    ellipse = BoneEllipse(center=np.array([row["center_x_mm"], row["center_y_mm"]]) * MM,
+                          a=float(row["a_mm"]) * MM, b=float(row["b_mm"]) * MM)
+    return _assemble(subject, list(merged["line_id"]), list(merged["_p"]), origin, insertion, torus, radius,
+                     pcsa_cm2=pcsa_cm2, gh_h=fr["gh_center_humerus"], top_h=fr.get("humerus_top"),
+                     ellipse=ellipse)
+
+
+def build_model(run: Run) -> ShoulderModel:
+    """The model of a run: from tables when the subject has them, else from the mesh stages."""
+    if all(p.lines is not None for p in run.subject.parts):
+        return model_from_tables(run.subject)
+    return model_from_artefacts(run)
