@@ -92,7 +92,12 @@ def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
         cross = qx * (qy - py) - qy * (qx - px)
         theta_q = np.arctan2(qy, qx)
         ccw = cross > 0
-        sweep = np.where(ccw, np.mod(-theta_q, _TWO_PI), -np.mod(theta_q, _TWO_PI))
+        sweep_ccw = np.mod(-theta_q, _TWO_PI)
+        sweep_cw = np.mod(theta_q, _TWO_PI)
+        # a tangent point at C itself (sweep ~ 0) must not round to a full turn
+        sweep_ccw = np.where(sweep_ccw > _TWO_PI - 1e-9, sweep_ccw - _TWO_PI, sweep_ccw)
+        sweep_cw = np.where(sweep_cw > _TWO_PI - 1e-9, sweep_cw - _TWO_PI, sweep_cw)
+        sweep = np.where(ccw, sweep_ccw, -sweep_cw)
         cands.append((qx, qy, theta_q, sweep))
     (qx1, qy1, th1, sw1), (qx2, qy2, th2, sw2) = cands
     take1 = np.abs(sw1) <= np.abs(sw2)

@@ -1,0 +1,109 @@
+"""Path models on the thesis subject: continuity, virtual work, moment-arm methods."""
+
+import numpy as np
+import pytest
+
+from msk_pipeline.core.kinematics import movement_kinematics
+from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm, polynomial_moment_arm
+from msk_pipeline.core.paths import compute_paths
+from msk_pipeline.core.torus import FLAG_INSIDE
+
+
+@pytest.mark.parametrize("path_model", ["straight", "via_point", "torus"])
+@pytest.mark.parametrize("kind", ["abduction", "flexion"])
+def test_lengths_are_continuous_at_tenth_degree_steps(thesis_model, path_model, kind):
+    k = movement_kinematics(kind, stop_deg=90, step_deg=0.1)
+    r = compute_paths(thesis_model, k.rotation, path_model=path_model, bulging=True)
+    assert np.all(np.isfinite(r.lengths))
+    step = np.radians(0.1)
+    # a rotation by d_theta moves a humerus-fixed point by at most rho d_theta; bulging adds
+    # the motion of the tori, which follows the (continuous) lengths: allow twice the bound
+    rho = np.linalg.norm(r.points - 0.0, axis=-1).max()
+    jumps = np.abs(np.diff(r.lengths, axis=0))
+    assert jumps.max() <= 2 * rho * step
+    # no hidden discontinuity: refining the largest step by 10 shrinks it about 10-fold
+    f, j = np.unravel_index(jumps.argmax(), jumps.shape)
+    fine = np.linspace(k.angles_deg[f], k.angles_deg[f + 1], 11)
+    rf = compute_paths(thesis_model, k.at_angles(fine), path_model=path_model, bulging=True)
+    assert np.abs(np.diff(rf.lengths[:, j])).max() <= 0.2 * jumps[f, j] + 1e-9
+
+
+@pytest.mark.parametrize("path_model", ["straight", "via_point", "torus"])
+@pytest.mark.parametrize("kind", ["abduction", "flexion"])
+def test_virtual_work_without_bulging(thesis_model, path_model, kind):
+    k = movement_kinematics(kind, stop_deg=90, step_deg=1)
+    r = compute_paths(thesis_model, k.rotation, path_model=path_model, bulging=False)
+    fd = perturbation_moment_arm(lambda rot: compute_paths(thesis_model, rot, path_model=path_model,
+                                                           bulging=False).lengths, k, step_deg=1e-4)
+    geom = geometric_moment_arm(r.arms, k.axis)
+    regular = (r.flags & FLAG_INSIDE) == 0
+    # the shortest-path branch switches where an attachment crosses the torus plane (a kink)
+    up = compute_paths(thesis_model, k.at_angles(k.angles_deg + 0.5), path_model=path_model, bulging=False)
+    down = compute_paths(thesis_model, k.at_angles(k.angles_deg - 0.5), path_model=path_model, bulging=False)
+    smooth = regular & ((up.flags | down.flags) & FLAG_INSIDE == 0)
+    kink = np.abs(geometric_moment_arm(up.arms, k.axis) + geometric_moment_arm(down.arms, k.axis) - 2 * geom)
+    smooth &= kink < 1e-3
+    assert smooth.mean() > 0.5
+    assert np.abs(fd - geom)[smooth].max() < 1e-6
+
+
+@pytest.mark.parametrize("kind", ["abduction", "flexion"])
+def test_polynomial_moment_arm_agrees_to_fit_accuracy(thesis_model, kind):
+    k = movement_kinematics(kind, stop_deg=90, step_deg=1)
+    r = compute_paths(thesis_model, k.rotation, path_model="straight")
+    poly = polynomial_moment_arm(k.angles_deg, r.lengths, order=4)
+    geom = geometric_moment_arm(r.arms, k.axis)
+    th = np.radians(k.angles_deg)
+    # what a 4th-order fit of L can represent: a cubic in theta for the moment arm
+    cubic = np.stack([np.polyval(np.polyfit(th, geom[:, j], 3), th) for j in range(geom.shape[1])], axis=1)
+    limit = np.sqrt(np.mean((geom - cubic) ** 2, axis=0))
+    err = np.sqrt(np.mean((poly - geom) ** 2, axis=0))
+    assert np.all(err <= 3 * limit + 2e-4)
+
+
+def test_anatomical_frame_facts(thesis_model):
+    m = thesis_model
+    parts = np.array(m.line_parts)
+    o, t, ins = m.origin_g, m.torus_h, m.insertion_h
+    assert np.all(o[parts == "CL", 2] < 0) and np.all(t[parts == "CL", 1] < 0)     # clavicular anterior
+    assert np.all(o[parts == "SC", 2] > 0) and np.all(t[parts == "SC", 1] > 0)     # scapular posterior
+    assert o[parts == "AC", 0].mean() > max(o[parts == "CL", 0].mean(), o[parts == "SC", 0].mean())
+    assert np.all(o[:, 1] > 0)                                                       # origins above the joint
+    assert np.all(ins[:, 0] > 0)                                                      # lateral humerus
+    below_gh = ins[:, 2] - m.gh_h[2]                                                 # distal distance
+    assert np.all((below_gh > 0.3 * 0.306) & (below_gh < 0.6 * 0.306))             # deltoid tuberosity
+    # tori outside the humeral-head ellipse
+    e = m.bone_ellipse
+    level = ((t[:, 0] - e.center[0]) / e.a) ** 2 + ((t[:, 1] - e.center[1]) / e.b) ** 2
+    assert np.all(level > 1)
+
+
+def test_rest_lengths_against_table_9_2(thesis_model):
+    from msk_pipeline.core.calibration import TABLE_9_2_MEAN_M, part_means
+    from msk_pipeline.core.paths import rest_lengths
+
+    means = part_means(thesis_model, rest_lengths(thesis_model))
+    for part, target in TABLE_9_2_MEAN_M.items():
+        assert means[part] == pytest.approx(target, rel=0.10)
+
+
+def test_subject_offset_is_the_fit(literal_model):
+    """The default reading's offset is what scripts/fit_origin_offset.py computes."""
+    from msk_pipeline.config import load_subject
+    from msk_pipeline.core.calibration import fit_origin_offset
+    from tests.conftest import CONFIGS
+
+    fit = fit_origin_offset(literal_model)
+    typed = load_subject(CONFIGS / "subjects" / "thesis_deltoid.yaml").origin_offset_mm[1]
+    assert typed == pytest.approx(fit.offset_m * 1e3, abs=0.01)
+
+
+def test_bulging_moves_tori_outwards_when_the_line_shortens(thesis_model):
+    k = movement_kinematics("abduction", stop_deg=90, step_deg=5)
+    r = compute_paths(thesis_model, k.rotation, path_model="torus", bulging=True, bone_correction_on=False)
+    from msk_pipeline.core.bulging import part_midpoints
+    mids = part_midpoints(thesis_model.torus_h, thesis_model.part_index, 3)[thesis_model.part_index]
+    d0 = np.linalg.norm((thesis_model.torus_h - mids)[:, :2], axis=1)
+    d = np.linalg.norm((r.tori_h - mids)[..., :2], axis=-1)
+    assert np.allclose(d / d0, r.k_bulge)          # Eqs. 7.15-7.17: radial scaling by K
+    assert np.allclose(r.tori_h[..., 2], thesis_model.torus_h[:, 2])
