@@ -14,13 +14,13 @@ For the ``obstacle_set`` model see :mod:`msk_pipeline.core.obstacle_set`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from msk_pipeline.core.bulging import FLAG_BONE_SHIFT, bone_correction, bulged_centres, part_midpoints
 from msk_pipeline.core.model import A_REST, ShoulderModel
-from msk_pipeline.core.torus import wrap_side
+from msk_pipeline.core.torus import WrapSide, wrap_side
 
 PATH_MODELS = ("torus", "via_point", "straight", "obstacle_set")
 
@@ -49,22 +49,37 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(n > 0, n, 1.0)
 
 
-def _torus_lengths(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.ndarray,
-                   radius: np.ndarray):
-    side_o = wrap_side(origin_h - centres, radius)
-    side_i = wrap_side(insertion_h - centres, radius)
-    return side_o, side_i, side_o.length + side_i.length
+def _torus_sides(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.ndarray,
+                 radius: np.ndarray):
+    """Both sides of every torus path in one vectorised call; (origin side, insertion side, lengths)."""
+    rel = np.stack(np.broadcast_arrays(origin_h - centres, insertion_h - centres))
+    both = wrap_side(rel, np.broadcast_to(radius, rel.shape[:-1]))
+    sides = [WrapSide(**{f.name: getattr(both, f.name)[i] for f in fields(WrapSide)}) for i in (0, 1)]
+    return sides[0], sides[1], both.straight.sum(axis=0) + both.arc.sum(axis=0)
+
+
+def _torus_lengths(origin_h, insertion_h, centres, radius) -> np.ndarray:
+    rel = np.stack(np.broadcast_arrays(origin_h - centres, insertion_h - centres))
+    both = wrap_side(rel, np.broadcast_to(radius, rel.shape[:-1]))
+    return both.straight.sum(axis=0) + both.arc.sum(axis=0)
 
 
 def rest_lengths(model: ShoulderModel, path_model: str = "torus") -> np.ndarray:
     """Lengths (n,) at the rest position (L_orig of Step III, Section 7.2)."""
-    return compute_paths(model, A_REST[None], path_model=path_model, bulging=False).lengths[0]
+    if path_model == "torus":
+        origin_h = model.origin_g @ A_REST + model.gh_h
+        return _torus_lengths(origin_h, model.insertion_h, model.torus_h, model.torus_radius)
+    return compute_paths(model, A_REST[None], path_model=path_model, bulging=False,
+                         with_points=False).lengths[0]
 
 
 def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str = "torus",
                   bulging: bool = True, bone_correction_on: bool = True, arc_points: int = 8,
-                  obstacles=None) -> PathResult:
+                  obstacles=None, with_points: bool = True) -> PathResult:
     """Paths for humerus orientations ``rotation`` (F, 3, 3).
+
+    ``with_points=False`` skips the polylines (``points`` is then empty), which
+    the hot paths (moment-arm perturbations, sensitivity) do not need.
 
     >>> from msk_pipeline.core.model import A_REST
     >>> import numpy as np
@@ -75,13 +90,14 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
     """
     rotation = np.asarray(rotation, dtype=float)
     n_frames, n = rotation.shape[0], model.n_lines
-    origin_h = model.to_humerus(model.origin_g, rotation)               # (F, n, 3)
+    origin_h = model.origin_g @ rotation + model.gh_h                   # (F, n, 3): A^T p + gh
     insertion_h = np.broadcast_to(model.insertion_h, origin_h.shape)
     flags = np.zeros((n_frames, n), dtype=np.int64)
     k_bulge = np.ones((n_frames, n))
     if path_model == "obstacle_set":
         from msk_pipeline.core.obstacle_set import obstacle_set_paths
         return obstacle_set_paths(model, rotation, obstacles=obstacles, arc_points=arc_points)
+    rot_t = np.swapaxes(rotation, 1, 2)
     if path_model == "straight":
         lengths = np.linalg.norm(origin_h - insertion_h, axis=-1)
         point_h = insertion_h
@@ -98,30 +114,35 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
     elif path_model == "torus":
         centres = np.broadcast_to(model.torus_h, origin_h.shape)
         if bulging:
-            l_orig = rest_lengths(model, "torus")
-            _, _, l_now = _torus_lengths(origin_h, insertion_h, centres, model.torus_radius)
-            k_bulge = l_orig / l_now
+            rest_h = (model.origin_g @ A_REST + model.gh_h)[None]
+            l_all = _torus_lengths(np.concatenate([rest_h, origin_h]), model.insertion_h, model.torus_h,
+                                   model.torus_radius)             # rest frame first: L_orig, then L
+            k_bulge = l_all[0] / l_all[1:]
             n_parts = len(model.part_ids)
             centres = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts)
             if bone_correction_on:
                 mids = part_midpoints(model.torus_h, model.part_index, n_parts)
                 centres, moved = bone_correction(centres, model.part_index, mids, model.bone_ellipse)
                 flags |= moved * FLAG_BONE_SHIFT
-        side_o, side_i, lengths = _torus_lengths(origin_h, insertion_h, centres, model.torus_radius)
+        side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, centres, model.torus_radius)
         flags |= side_o.flags | side_i.flags
         point_h = side_o.tangent_point + centres
         dir_h = side_o.direction
-        arc_o = side_o.arc_points(arc_points) + centres[:, :, None, :]
-        arc_i = side_i.arc_points(arc_points)[:, :, ::-1] + centres[:, :, None, :]
-        points_h = np.concatenate([origin_h[:, :, None], arc_o, arc_i[:, :, 1:], insertion_h[:, :, None]],
-                                  axis=2)
+        if with_points:
+            arc_o = side_o.arc_points(arc_points) + centres[:, :, None, :]
+            arc_i = side_i.arc_points(arc_points)[:, :, ::-1] + centres[:, :, None, :]
+            points_h = np.concatenate([origin_h[:, :, None], arc_o, arc_i[:, :, 1:],
+                                       insertion_h[:, :, None]], axis=2)
         tori = np.array(centres)
     else:
         raise ValueError(f"unknown path model {path_model!r}; expected one of {PATH_MODELS}")
-    rel = points_h - model.gh_h
-    points_g = np.einsum("fij,fnkj->fnki", rotation, rel)
-    action_point = np.einsum("fij,fnj->fni", rotation, point_h - model.gh_h)
-    action_dir = np.einsum("fij,fnj->fni", rotation, dir_h)
+    if with_points:
+        points_g = (points_h - model.gh_h).reshape(n_frames, -1, 3) @ rot_t
+        points_g = points_g.reshape(points_h.shape)
+    else:
+        points_g = np.empty((n_frames, n, 0, 3))
+    action_point = (point_h - model.gh_h) @ rot_t
+    action_dir = dir_h @ rot_t
     return PathResult(model=path_model, lengths=lengths, action_point=action_point,
                       action_dir=action_dir, points=points_g, tori_h=tori, k_bulge=k_bulge,
                       flags=flags)

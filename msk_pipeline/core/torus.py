@@ -30,7 +30,6 @@ import numpy as np
 FLAG_INSIDE = 1      # the attachment lies inside the wrapping sphere: tangent undefined
 FLAG_ON_AXIS = 2     # the attachment lies on the torus axis: wrapping plane undefined
 
-_TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)
@@ -83,58 +82,40 @@ def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
     inside = r2 < R * R * (1.0 - 1e-12)
     s = np.sqrt(np.maximum(r2 - R * R, 0.0))
     safe_r2 = np.where(r2 > 0, r2, 1.0)
-    # Step III: the two tangent points (Eq. 7.7 without the lost brackets)
-    cands = []
-    for sign in (1.0, -1.0):
-        qx = (px * R * R - sign * R * py * s) / safe_r2
-        qy = (py * R * R + sign * R * px * s) / safe_r2
-        # sense of travel P -> Q continued along the circle: sign of cross(Q, Q - P)
-        cross = qx * (qy - py) - qy * (qx - px)
-        theta_q = np.arctan2(qy, qx)
-        ccw = cross > 0
-        sweep_ccw = np.mod(-theta_q, _TWO_PI)
-        sweep_cw = np.mod(theta_q, _TWO_PI)
-        # a tangent point at C itself (sweep ~ 0) must not round to a full turn
-        sweep_ccw = np.where(sweep_ccw > _TWO_PI - 1e-9, sweep_ccw - _TWO_PI, sweep_ccw)
-        sweep_cw = np.where(sweep_cw > _TWO_PI - 1e-9, sweep_cw - _TWO_PI, sweep_cw)
-        sweep = np.where(ccw, sweep_ccw, -sweep_cw)
-        cands.append((qx, qy, theta_q, sweep))
-    (qx1, qy1, th1, sw1), (qx2, qy2, th2, sw2) = cands
-    take1 = np.abs(sw1) <= np.abs(sw2)
-    qx = np.where(take1, qx1, qx2)
-    qy = np.where(take1, qy1, qy2)
-    theta_q = np.where(take1, th1, th2)
-    sweep = np.where(take1, sw1, sw2)
-    # Degenerate: P inside the sphere.  The wrapping circle is shrunk to the circle through
-    # C, centred on the same ray, that passes through P: radius R' = (d^2 + z^2) / (2 d) < R,
-    # so the band lies on it from P to C (no straight part).  Continuous with the regular case
-    # at |P_c| = R; flagged (docs/interpretation.md).
-    r_in = np.where(inside, (d * d + py * py) / (2.0 * safe_d), R)
-    # circle coordinates of P about the shrunk centre (C at (r_in, 0))
-    px_in = r_in - d
-    th_in = np.arctan2(py, px_in)
-    qx = np.where(inside, px_in, qx)
-    qy = np.where(inside, py, qy)
-    theta_q = np.where(inside, th_in, theta_q)
-    sweep = np.where(inside, -th_in, sweep)
-    straight = np.where(inside, 0.0, s)
-    R = r_in
+    # Step III: the tangent point (Eq. 7.7 without the lost brackets).  Of the two tangents the
+    # one on P's side of the torus plane gives the shortest path to C (C lies on the plane's
+    # trace, so the two wraps are mirror images): sign = -sign(P_cY), as Eq. 7.7's case split.
+    sign = np.where(py < 0, 1.0, -1.0)
+    qx = (px * R * R - sign * R * py * s) / safe_r2
+    qy = (py * R * R + sign * R * px * s) / safe_r2
+    theta_q = np.arctan2(qy, qx)
+    # Step IV: the arc from Q to C (at angle 0) over P's side, |sweep| <= pi
+    sweep = -theta_q
+    straight = s
+    if inside.any():
+        # Degenerate: P inside the sphere.  The wrapping circle is shrunk to the circle through
+        # C, centred on the same ray, that passes through P: radius R' = (d^2 + z^2) / (2 d) < R,
+        # so the band lies on it from P to C (no straight part).  Continuous with the regular
+        # case at |P_c| = R; flagged (docs/interpretation.md).
+        R = np.where(inside, (d * d + py * py) / (2.0 * safe_d), R)
+        px_in = R - d                      # circle coordinates of P about the shrunk centre
+        th_in = np.arctan2(py, px_in)
+        qx = np.where(inside, px_in, qx)
+        qy = np.where(inside, py, qy)
+        theta_q = np.where(inside, th_in, theta_q)
+        sweep = -theta_q
+        straight = np.where(inside, 0.0, s)
     arc = R * np.abs(sweep)
-    # Step V: back to the torus frame; e1 = -u points from O_s towards C
-    zeros = np.zeros_like(d)
-    u3 = np.stack([ux, uy, zeros], axis=-1)
-    e1 = -u3
-    centre = R[..., None] * u3
-    e2 = np.array([0.0, 0.0, 1.0])
-    q_t = centre + qx[..., None] * e1 + qy[..., None] * e2
-    # direction at Q pointing back towards P: the circle tangent against the sense of travel
-    travel_sign = np.sign(sweep)[..., None]
-    tangent = -np.sin(theta_q)[..., None] * e1 + np.cos(theta_q)[..., None] * e2   # d/dtheta
-    back = -travel_sign * tangent
-    to_p = p_t - q_t
-    n_to_p = np.linalg.norm(to_p, axis=-1, keepdims=True)
-    use_chord = n_to_p[..., 0] > 1e-9 * np.maximum(R, 1e-300)
-    direction = np.where(use_chord[..., None], to_p / np.where(n_to_p > 0, n_to_p, 1.0), back)
+    # Step V: back to the torus frame; e1 = -u points from O_s towards C, e2 = Z
+    e1 = np.stack([-ux, -uy, np.zeros_like(d)], axis=-1)
+    centre = -R[..., None] * e1
+    q_t = centre + qx[..., None] * e1
+    q_t[..., 2] += qy
+    # direction at Q back towards P: the circle tangent against the sense of travel; for a
+    # tangent segment this is (P - Q)/|P - Q|, and it stays defined when the segment vanishes
+    travel = np.where(sweep < 0, -1.0, 1.0)
+    direction = (travel * np.sin(theta_q))[..., None] * e1
+    direction[..., 2] -= travel * np.cos(theta_q)
     flags = inside.astype(np.int64) * FLAG_INSIDE + on_axis.astype(np.int64) * FLAG_ON_AXIS
     return WrapSide(straight=straight, arc=arc, tangent_point=q_t, direction=direction,
                     arc_start=theta_q, arc_sweep=sweep, sphere_center=centre, e1=e1, flags=flags)

@@ -1,0 +1,31 @@
+"""Speed of the path core: 12 lines x 91 frames (torus + bulging), and 1,000 lines x 181 frames."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import bench, median_time  # noqa: E402
+
+from msk_pipeline.config import load_subject  # noqa: E402
+from msk_pipeline.core.kinematics import movement_kinematics  # noqa: E402
+from msk_pipeline.core.paths import compute_paths  # noqa: E402
+from msk_pipeline.core.testing import two_line_model  # noqa: E402
+from msk_pipeline.stages.model_build import model_from_tables  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    model = model_from_tables(load_subject(ROOT / "configs/subjects/thesis_deltoid.yaml"))
+    kin = movement_kinematics("abduction", stop_deg=90, step_deg=1)
+    bench("paths_movement_s", median_time(lambda: compute_paths(model, kin.rotation, bulging=True), repeat=50), "s")
+    big = two_line_model(1000, seed=1)
+    kin181 = movement_kinematics("abduction", stop_deg=180, step_deg=1)
+    bench("paths_1000x181_s", median_time(lambda: compute_paths(big, kin181.rotation, bulging=True), repeat=5), "s")
+
+
+if __name__ == "__main__":
+    main()
