@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import re
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from msk_pipeline.config.base import Model
 
@@ -62,6 +63,10 @@ class DynamicsConfig(Model):
     reserve_weight: float = Field(default=1.0e6, gt=0,
                                   description="penalty on reserve torques, relative to the muscle cost")
     include_passive: bool = True
+    passive_slack: Literal["rest_length", "table"] = Field(
+        default="rest_length",
+        description="length below which the passive element is slack: each line's own length at the "
+                    "rest posture (default), or L_ofib of Table 8.7 (docs/interpretation.md)")
 
 
 class MomentArmConfig(Model):
@@ -77,7 +82,7 @@ class OutputConfig(Model):
 class RunConfig(Model):
     """One run: ``msk STAGE run.yaml``."""
 
-    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    name: str = Field(min_length=1, description="run folder name: letters, digits, '_', '.', '-'")
     subject: str = Field(description="subject file, relative to this config")
     movement: MovementConfig
     paths: PathConfig = PathConfig()
@@ -85,3 +90,11 @@ class RunConfig(Model):
     moment_arms: MomentArmConfig = MomentArmConfig()
     output: OutputConfig = OutputConfig()
     seed: int = Field(default=0, ge=0)
+
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, v: str) -> str:
+        if v in (".", "..") or not re.fullmatch(r"[A-Za-z0-9_.-]+", v):
+            raise ValueError("must be a plain folder name (letters, digits, '_', '.', '-'; no '/', "
+                             "not '.' or '..'), so that the run folder stays inside output.root")
+        return v

@@ -7,6 +7,7 @@ Artefacts in the run folder: ``paths.npz``, ``lengths.csv``,
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,12 +15,12 @@ import pandas as pd
 
 from msk_pipeline.config.load import Run
 from msk_pipeline.core.kinematics import Kinematics, movement_kinematics
-from msk_pipeline.core.model import ShoulderModel
+from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.core.paths import PathResult, compute_paths
 from msk_pipeline.core.torus import FLAG_INSIDE, FLAG_ON_AXIS
 from msk_pipeline.errors import Diagnostics
 from msk_pipeline.io.manifest import RunFolder, config_hash
-from msk_pipeline.stages.model_build import build_model
+from msk_pipeline.stages.model_build import build_model, segment_of
 
 STAGE = "simulate"
 OUTPUTS = ["paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "derived_parameters.csv",
@@ -36,7 +37,8 @@ def kinematics_of(run: Run) -> Kinematics:
                                name=m.name)
 
 
-def paths_of(run: Run, model: ShoulderModel, rotation: np.ndarray, *, path_model: str | None = None) -> PathResult:
+def paths_of(run: Run, model: ShoulderModel, rotation: np.ndarray, *, path_model: str | None = None,
+             with_points: bool = True) -> PathResult:
     p = run.config.paths
     obstacles = None
     chosen = path_model or p.model
@@ -44,7 +46,8 @@ def paths_of(run: Run, model: ShoulderModel, rotation: np.ndarray, *, path_model
         from msk_pipeline.core.obstacle_set import default_obstacles
         obstacles = default_obstacles(model)
     return compute_paths(model, rotation, path_model=chosen, bulging=p.bulging,
-                         bone_correction_on=p.bone_correction, arc_points=p.arc_points, obstacles=obstacles)
+                         bone_correction_on=p.bone_correction, arc_points=p.arc_points, obstacles=obstacles,
+                         with_points=with_points)
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,21 @@ class SimulationResult:
     paths: PathResult
     forces: object        # msk_pipeline.core.forces.ForceResult
     diagnostics: Diagnostics
+    enforce: str = "all"
+    segment_table: pd.DataFrame | None = None
+
+    @property
+    def forces_n(self) -> np.ndarray:
+        """Total line forces (F, n) N."""
+        return self.forces.total_force_n
+
+    @property
+    def active(self) -> np.ndarray:
+        return self.forces.active_force_n
+
+    @property
+    def reserve(self) -> np.ndarray:
+        return self.forces.reserve_nm
 
     @property
     def line_ids(self):
@@ -82,16 +100,24 @@ def path_diagnostics(movement: str, angles_deg: np.ndarray, line_ids, flags: np.
     return diag
 
 
-def simulate_model(run: Run, model: ShoulderModel) -> SimulationResult:
-    """Paths and forces of ``model`` through the run's movement (pure: no files)."""
+def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: PathResult):
+    """Hill model, inverse dynamics and static optimisation for given paths (a ForceResult)."""
     from msk_pipeline.core.forces import muscle_forces
 
-    kin = kinematics_of(run)
-    paths = paths_of(run, model, kin.rotation)
     d = run.config.dynamics
-    forces = muscle_forces(model, kin.time_s, kin.rotation, kin.omega, kin.alpha, paths.lengths, paths.arms,
-                           gravity_m_s2=d.gravity_m_s2, cost_exponent=d.cost_exponent, enforce=d.enforce,
-                           axis=kin.axis, reserve_weight=d.reserve_weight, include_passive=d.include_passive)
+    if d.passive_slack == "rest_length":
+        slack = paths_of(run, model, A_REST[None], with_points=False).lengths[0]   # same path model
+        model = model.replace(hill=dataclasses.replace(model.hill, l_ofib=slack))
+    return muscle_forces(model, kin.time_s, kin.rotation, kin.omega, kin.alpha, paths.lengths, paths.arms,
+                         gravity_m_s2=d.gravity_m_s2, cost_exponent=d.cost_exponent, enforce=d.enforce,
+                         axis=kin.axis, reserve_weight=d.reserve_weight, include_passive=d.include_passive)
+
+
+def simulate_model(run: Run, model: ShoulderModel, *, with_points: bool = True) -> SimulationResult:
+    """Paths and forces of ``model`` through the run's movement (pure: no files)."""
+    kin = kinematics_of(run)
+    paths = paths_of(run, model, kin.rotation, with_points=with_points)
+    forces = forces_for_paths(run, model, kin, paths)
     diag = path_diagnostics(kin.movement, kin.angles_deg, model.line_ids, paths.flags)
     need = np.asarray(forces.needs_reserve)
     if need.any():
@@ -102,12 +128,14 @@ def simulate_model(run: Run, model: ShoulderModel) -> SimulationResult:
                  movement=kin.movement, line_id="", n_frames=int(frames.size),
                  first_angle_deg=float(kin.angles_deg[frames[0]]),
                  last_angle_deg=float(kin.angles_deg[frames[-1]]))
-    return SimulationResult(model=model, kinematics=kin, paths=paths, forces=forces, diagnostics=diag)
+    _, seg_table = segment_of(run.subject)
+    return SimulationResult(model=model, kinematics=kin, paths=paths, forces=forces, diagnostics=diag,
+                            enforce=run.config.dynamics.enforce, segment_table=seg_table)
 
 
-def simulate_in_memory(run: Run) -> SimulationResult:
-    """Build the model of ``run`` and simulate it (used by ``sensitivity``)."""
-    return simulate_model(run, build_model(run))
+def simulate_in_memory(run: Run, *, with_points: bool = False) -> SimulationResult:
+    """Build the model of ``run`` and simulate it (used by ``sensitivity``; no polylines by default)."""
+    return simulate_model(run, build_model(run), with_points=with_points)
 
 
 def _long(kin: Kinematics, model: ShoulderModel, columns: dict[str, np.ndarray]) -> pd.DataFrame:
@@ -128,13 +156,26 @@ def diagnostics_frame(diag: Diagnostics) -> pd.DataFrame:
     return pd.DataFrame([{c: item.get(c, "") for c in cols} for item in diag.items], columns=cols)
 
 
+def derived_table(result: SimulationResult) -> pd.DataFrame:
+    """Segment mass and inertia (Table 8.5) and derived Hill parameters (Table 8.7)."""
+    seg = result.segment_table
+    rows = [{"name": "mass", "part": "segment", "value": float(seg.loc[seg.layer == "total", "mass_kg"].iloc[0]),
+             "unit": "kg"}]
+    for _, r in seg.iterrows():
+        rows.append({"name": f"mass_{r['layer']}", "part": "segment", "value": r["mass_kg"], "unit": "kg"})
+        for ax in ("xx", "yy", "zz"):
+            rows.append({"name": f"i_{ax}_{r['layer']}", "part": "segment", "value": r[f"i{ax}_kg_m2"],
+                         "unit": "kg m^2"})
+    return pd.concat([pd.DataFrame(rows), result.forces.derived_parameters], ignore_index=True)
+
+
 def simulation_tables(result: SimulationResult) -> dict[str, object]:
     """The artefacts of a simulation as data frames and array dicts."""
     kin, model, paths, f = result.kinematics, result.model, result.paths, result.forces
     lengths = _long(kin, model, {"length_mm": paths.lengths * 1e3})
     reserve_norm = np.linalg.norm(f.reserve_nm, axis=1)
-    sim = _long(kin, model, {"length_mm": paths.lengths * 1e3, "force_n": f.total_n,
-                             "active_force_n": f.active_n, "passive_force_n": f.passive_n,
+    sim = _long(kin, model, {"length_mm": paths.lengths * 1e3, "force_n": f.total_force_n,
+                             "active_force_n": f.active_force_n, "passive_force_n": f.passive_force_n,
                              "activation": f.activation, "reserve_moment_nm": reserve_norm})
     isb_points = np.einsum("ij,fnkj->fnki", TO_ISB, paths.points)
     paths_npz = {"angles_deg": kin.angles_deg, "time_s": kin.time_s, "lengths_m": paths.lengths,
@@ -145,15 +186,15 @@ def simulation_tables(result: SimulationResult) -> dict[str, object]:
                  "path_model": np.array(paths.model), "movement": np.array(kin.movement)}
     sim_npz = {"angles_deg": kin.angles_deg, "time_s": kin.time_s, "euler_rad": kin.euler,
                "euler_rate_rad_s": kin.euler_rate, "omega_rad_s": kin.omega, "alpha_rad_s2": kin.alpha,
-               "lengths_m": paths.lengths, "velocity_m_s": f.velocity_m_s, "force_n": f.total_n,
-               "active_force_n": f.active_n, "passive_force_n": f.passive_n,
-               "damping_force_n": f.damping_n, "activation": f.activation, "capacity_n": f.capacity_n,
-               "required_moment_nm": f.required_nm, "reserve_moment_nm": f.reserve_nm,
+               "lengths_m": paths.lengths, "velocity_m_s": f.velocity_m_s, "force_n": f.total_force_n,
+               "active_force_n": f.active_force_n, "passive_force_n": f.passive_force_n,
+               "damping_force_n": f.damping_force_n, "activation": f.activation, "capacity_n": f.capacity_n,
+               "required_moment_nm": f.required_moment_nm, "reserve_moment_nm": f.reserve_nm,
                "residual_nm": f.residual_nm, "needs_reserve": f.needs_reserve, "tori_h_m": paths.tori_h,
                "line_ids": np.array(model.line_ids), "parts": np.array(model.line_parts),
-               "enforce": np.array(f.enforce), "movement": np.array(kin.movement)}
+               "enforce": np.array(result.enforce), "movement": np.array(kin.movement)}
     return {"paths.npz": paths_npz, "lengths.csv": lengths, "simulation.npz": sim_npz,
-            "simulation.csv": sim, "derived_parameters.csv": f.derived_parameters,
+            "simulation.csv": sim, "derived_parameters.csv": derived_table(result),
             "diagnostics.csv": diagnostics_frame(result.diagnostics)}
 
 
