@@ -1,0 +1,288 @@
+"""Stage ``validate``: compare a run with references, EMG and the thesis; write the report.
+
+Reads (through :class:`~msk_pipeline.io.manifest.RunFolder`, hash-checked) ``lengths.csv``
+(required), ``moment_arms.csv``, ``simulation.csv``, ``derived_parameters.csv``, ``paths.npz``
+and, when present, the sensitivity tables; computes the straight-line, via-point (and
+obstacle-set) paths of the same subject for Figs. 9.12-9.13; writes ``validation.csv`` into the
+run folder and ``report.html``, ``validation.csv`` and ``figures/*.png|svg`` into
+``run.report_folder``.
+"""
+
+from __future__ import annotations
+
+import yaml
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from msk_pipeline import __version__
+from msk_pipeline.config.load import Run
+from msk_pipeline.stages.simulate import kinematics_of
+from msk_pipeline.errors import ArtefactError, MskError
+from msk_pipeline.io.atomic import atomic_write_bytes, atomic_write_text, csv_bytes
+from msk_pipeline.io.manifest import RunFolder, config_hash
+from msk_pipeline.validation import emg as E
+from msk_pipeline.validation import plots as P
+from msk_pipeline.validation.metrics import model_curves, summarise, validate_curves
+from msk_pipeline.validation.references import DEFAULT_REFERENCE_DIR, load_references
+from msk_pipeline.validation.report import Figure, ReportContent, render_report, report_date
+
+STAGE = "validate"
+REPO = Path(__file__).resolve().parents[2]
+OPTIONAL = ("moment_arms.csv", "simulation.csv", "derived_parameters.csv", "paths.npz")
+SENSITIVITY = ("sensitivity_oat.csv", "sensitivity_sobol.csv", "sensitivity_morris.csv")
+OTHER_PATH_MODELS = ("straight", "via_point", "obstacle_set")
+
+
+def _read_optional(folder: RunFolder, name: str):
+    if not (folder.root / name).exists():
+        return None
+    return folder.read_npz(name) if name.endswith(".npz") else folder.read_csv(name)
+
+
+def other_path_models(run: Run, *, with_forces: bool = True) -> tuple[pd.DataFrame, list[str]]:
+    """Lengths (and forces) of the other path models on the run's subject and movement (long table)."""
+    from msk_pipeline.stages.model_build import build_model
+    from msk_pipeline.stages.simulate import forces_for_paths, paths_of
+    notes, frames = [], []
+    model = build_model(run)
+    kin = kinematics_of(run)
+    parts = np.array(model.line_parts)
+    for pm in OTHER_PATH_MODELS:
+        try:
+            res = paths_of(run, model, kin.rotation, path_model=pm, with_points=False)
+        except (ImportError, NotImplementedError, MskError, ValueError) as exc:
+            notes.append(f"path model {pm!r} not compared: {exc.__class__.__name__}: {exc}")
+            continue
+        quantities = {"length": res.lengths * 1000.0}
+        if with_forces:
+            try:
+                quantities["force"] = forces_for_paths(run, model, kin, res).total_force_n
+            except (MskError, ValueError, np.linalg.LinAlgError) as exc:
+                notes.append(f"forces of path model {pm!r} not computed: {exc}")
+        for q, values in quantities.items():
+            f, n = values.shape
+            frames.append(pd.DataFrame({
+                "path_model": pm, "movement": kin.movement, "angle_deg": np.repeat(kin.angles_deg, n),
+                "line_id": np.tile(np.array(model.line_ids), f), "part": np.tile(parts, f), "quantity": q,
+                "value": values.reshape(-1)}))
+    out = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
+        columns=["path_model", "movement", "angle_deg", "line_id", "part", "quantity", "value"])
+    return out, notes
+
+
+def _poses(run: Run, paths: dict, angles=(0.0, 45.0, 90.0)):
+    """(label, points (n, K, 3), tori global (n, 3), humerus axis (2, 3)) at the frames nearest ``angles``."""
+    from msk_pipeline.stages.model_build import build_model
+    kin = kinematics_of(run)
+    model = build_model(run)
+    a = np.asarray(paths["angles_deg"], float)
+    poses = []
+    for target in angles:
+        if a.size == 0 or abs(a - target).min() > 2.0:
+            continue
+        i = int(np.argmin(abs(a - target)))
+        R = kin.at_angles(np.array([a[i]]))[0]
+        tori = paths.get("tori_h_m")
+        tori_g = None if tori is None else (np.asarray(tori[i]) - model.gh_h) @ R.T
+        axis = np.stack([np.zeros(3), R @ np.array([0.0, 0.0, 0.30])])
+        poses.append((f"{kin.movement} {a[i]:g} deg", np.asarray(paths["points_m"][i]), tori_g, axis))
+    return poses, model
+
+
+FORMATS = ("png", "svg")
+
+
+def _figure(section, name, caption, fig) -> Figure:
+    b = P.figure_bytes(fig, FORMATS)
+    return Figure(section=section, name=name, caption=caption, png=b["png"], svg=b.get("svg"))
+
+
+def build_figures(curves, references, others, emg_curves, model_emg, *, run: Run | None = None,
+                  paths: dict | None = None) -> tuple[list[Figure], list[str]]:
+    """All figures of the report for the movements present in ``curves``."""
+    figs, notes = [], []
+    movements = sorted(curves["movement"].unique())
+    mnum = {"abduction": ("8_11", "8_12", "8_13"), "flexion": ("8_15", "8_16", "8_17")}
+    for mov in movements:
+        have = set(curves.loc[curves["movement"] == mov, "quantity"])
+        if "force" in have:
+            figs.append(_figure("Muscle forces", f"fig9_3_forces_{mov}", f"Line forces in {mov} against the "
+                                "Seth 2019 RMR part-force band (a model estimate: activation x F0, humerothoracic "
+                                "angle); black: part total. Thesis Fig. 9.3 used literature corridors [2,70,96,98,110].",
+                                P.curves_in_corridors(curves, references, movement=mov, quantity="force",
+                                                      title=f"Muscle forces, {mov}", sources=["seth2019_rmr_tsm"],
+                                                      model_aggregate="part_sum")))
+        if "moment_arm" in have:
+            num = "9_6" if mov == "abduction" else "9_7"
+            figs.append(_figure("Moment arms", f"fig{num}_moment_arms_{mov}", f"Moment arms in {mov} (+ elevates) "
+                                "against the pooled corridor of four OpenSim models (grey) and Ackland 2010 "
+                                "(mean +/- SD; shoulders after reverse arthroplasty: loose band only).",
+                                P.curves_in_corridors(curves, references, movement=mov, quantity="moment_arm",
+                                                      title=f"Moment arms, {mov}", sources=["opensim_4models"],
+                                                      point_sources=["ackland2010_rtsa"])))
+        if "length_rel0" in have:
+            figs.append(_figure("Muscle lengths", f"lengths_rel0_opensim_{mov}", f"Relative lengths in {mov} "
+                                "against each OpenSim model (bands over the model's elements of the part).",
+                                P.curves_in_corridors(curves, references, movement=mov, quantity="length_rel0",
+                                                      title=f"Relative lengths, {mov}",
+                                                      sources=["opensim_MoBL_ARMS_41", "opensim_Wu_shoulder_via_points",
+                                                               "opensim_TSM_Seth2019_subject", "opensim_DAS4_v4"])))
+        if others is not None and len(others):
+            if "length" in have:
+                figs.append(_figure("Other path models", f"fig9_13_lengths_path_models_{mov}", "Lengths of the "
+                                    "torus-obstacle lines (blue) against the straight-line, via-point (and "
+                                    "obstacle-set) paths of the same subject (grey corridors).",
+                                    P.versus_path_models(curves, others, movement=mov, quantity="length",
+                                                         title=f"Lengths vs other path models, {mov}")))
+            if "force" in have and (others["quantity"] == "force").any():
+                figs.append(_figure("Other path models", f"fig9_12_forces_path_models_{mov}", "Forces of the "
+                                    "torus-obstacle lines (blue) against the other path models of the same subject "
+                                    "(grey corridors).",
+                                    P.versus_path_models(curves, others, movement=mov, quantity="force",
+                                                         title=f"Forces vs other path models, {mov}")))
+        for q, num in zip(("force", "length", "moment_arm"), mnum.get(mov, ("", "", ""))):
+            if q in have:
+                name = f"fig{num}_{q}_per_line_{mov}" if num else f"{q}_per_line_{mov}"
+                figs.append(_figure("Results per line", name, f"{q.replace('_', ' ')} of every line in {mov}.",
+                                    P.lines_per_part(curves, movement=mov, quantity=q,
+                                                     title=f"{q.replace('_', ' ')} per line, {mov}")))
+    if model_emg:
+        for part, num in (("AC", "9_9"), ("CL", "9_10"), ("SC", "9_11")):
+            figs.append(_figure("EMG", f"fig{num}_emg_{part}", f"Normalised EMG of the {P.PART_NAMES[part]} deltoid "
+                                "(Seth 2019, 3 unloaded trials, raising phase, humerothoracic elevation) and the "
+                                "model's normalised force and activation of part " + part + ".",
+                                P.emg_versus_force(emg_curves, model_emg, part=part, title=f"EMG vs force, {part}")))
+    if run is not None and paths is not None:
+        try:
+            poses, model = _poses(run, paths)
+        except (MskError, KeyError, ValueError) as exc:
+            notes.append(f"3-D views skipped: {exc}")
+            poses, model = [], None
+        parts = list(model.line_parts) if model is not None else []
+        if poses:
+            kind = run.config.movement.name
+            rest = poses[0]
+            figs.append(_figure("Model geometry", "fig8_8_model_views_rest", "The model at rest from five "
+                                "viewpoints: lines (o origin, ^ insertion), torus centres (x), humerus axis.",
+                                P.model_views(rest[1], rest[2], parts, title="Model at rest",
+                                              humerus_axis_m=rest[3])))
+            num = {"abduction": "fig8_10", "flexion": "fig8_14"}.get(kind, "poses")
+            figs.append(_figure("Model geometry", f"{num}_poses_{kind}", f"The lines at 0, 45 and 90 deg of {kind}.",
+                                P.model_poses(poses, parts, title=f"{kind}: 0, 45, 90 deg")))
+        if model is not None:
+            from msk_pipeline.core.model import A_REST
+            origin_h = model.origin_g @ A_REST + model.gh_h
+            e = model.bone_ellipse
+            figs.append(_figure("Model geometry", "fig7_13_torus_cross_section", "Torus centres and circles of "
+                                "radius R in the humerus x-y plane, humeral section used by the bone correction, and "
+                                "the origins at rest projected on that plane.",
+                                P.torus_cross_section(model.torus_h * 1000, model.torus_radius * 1000, parts,
+                                                      model.line_ids, ellipse=(e.center[0] * 1000, e.center[1] * 1000,
+                                                                               e.a * 1000, e.b * 1000),
+                                                      origins_h_mm=origin_h * 1000,
+                                                      title="Torus centres (humerus frame)")))
+            figs.append(_figure("Model geometry", "fig8_5_attachments", "Attachment points by part: origins "
+                                "(global frame) and insertions (humerus frame).",
+                                P.attachments_view(model.origin_g * 1000, model.insertion_h * 1000, parts,
+                                                   model.line_ids, title="Muscle attachments")))
+    return figs, notes
+
+
+def _reproduction(metrics: pd.DataFrame) -> pd.DataFrame:
+    r = metrics[metrics["role"] == "reproduction"]
+    cols = ["movement", "part", "line_id", "quantity", "aggregate", "units", "model_value", "ref_value", "ref_min",
+            "ref_max", "verdict", "caveat"]
+    out = r[cols].rename(columns={"ref_value": "thesis_value", "ref_min": "thesis_min", "ref_max": "thesis_max"})
+    return out.reset_index(drop=True)
+
+
+def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFERENCE_DIR, user_dirs=None,
+                 with_other_path_models: bool = True) -> list[Path]:
+    """Validate one run; returns the paths written (run-folder validation.csv, report files)."""
+    folder = RunFolder(run.folder)
+    lengths = folder.read_csv("lengths.csv")
+    inputs = {"lengths.csv": folder.hash_of("lengths.csv")}
+    opt = {}
+    for name in OPTIONAL:
+        opt[name] = _read_optional(folder, name)
+        if opt[name] is not None:
+            inputs[name] = folder.hash_of(name)
+    sens = {}
+    for name in SENSITIVITY:
+        if (folder.root / name).exists():
+            sens[name] = folder.read_csv(name)
+            inputs[name] = folder.hash_of(name)
+    curves = model_curves(lengths=lengths, moment_arms=opt["moment_arms.csv"], simulation=opt["simulation.csv"])
+    if user_dirs is None:
+        user_dirs = [REPO / "data" / "reference" / "user", run.config_path.parent / "references"]
+    references = load_references(reference_dir=reference_dir, user_dirs=user_dirs)
+    metrics = validate_curves(curves, references)
+    summary = summarise(metrics[metrics["role"] == "validation"])
+    notes = []
+
+    emg_table_path = (Path(reference_dir) if reference_dir else DEFAULT_REFERENCE_DIR) / "emg" / \
+        "seth2019_emg_by_elevation.csv"
+    emg_curves, model_emg, emg_cmp, onsets = {}, {}, None, None
+    sim = opt["simulation.csv"]
+    if emg_table_path.exists() and sim is not None:
+        table = pd.read_csv(emg_table_path)
+        rows = []
+        for mov in sorted(sim["movement"].unique()):
+            emg_curves[mov] = E.mean_emg_curves(table, movement=mov)
+            model_emg[mov] = E.model_part_curves(sim, movement=mov)
+            rows.append(E.compare_emg(emg_curves[mov], model_emg[mov], movement=mov))
+        emg_cmp = pd.concat(rows, ignore_index=True) if rows else None
+        on_path = emg_table_path.parent / "seth2019_emg_onsets.csv"
+        if on_path.exists():
+            o = pd.read_csv(on_path)
+            o = o[np.isclose(o["load_kg"], 0.0)]
+            onsets = o.groupby(["movement", "muscle", "part"], sort=True)["onset_minus_movement_onset_s"].agg(
+                ["mean", "min", "max"]).reset_index()
+            onsets["wickham2010_md_abduction_s"] = np.where(
+                (onsets["muscle"] == "MD") & (onsets["movement"] == "abduction"), E.WICKHAM_2010_MD_ONSET_S, np.nan)
+    elif sim is None:
+        notes.append("simulation.csv missing: forces and the EMG comparison are not validated")
+
+    others = None
+    if with_other_path_models:
+        try:
+            others, more = other_path_models(run, with_forces=sim is not None)
+            notes += more
+        except (MskError, ImportError, ValueError) as exc:
+            notes.append(f"other path models not compared: {exc}")
+    figures, more = build_figures(curves, references, others, emg_curves, model_emg, run=run,
+                                  paths=opt["paths.npz"])
+    notes += more
+    report_dir = Path(run.report_folder)
+    for png in sorted(folder.root.glob("sensitivity*.png")):
+        figures.append(Figure(section="Sensitivity", name=png.stem, caption=f"{png.name} (sensitivity stage)",
+                              png=png.read_bytes()))
+
+    # artefacts
+    out_csv = metrics.sort_values(["role", "source", "quantity", "movement", "part", "line_id"], kind="stable")
+    written = [folder.write_csv("validation.csv", out_csv, stage=STAGE, inputs=inputs,
+                                config_sha256=config_hash(run.config))]
+    written.append(atomic_write_bytes(report_dir / "validation.csv", csv_bytes(out_csv)))
+    for fig in figures:
+        written.append(atomic_write_bytes(report_dir / "figures" / f"{fig.name}.png", fig.png))
+        if fig.svg is not None:
+            written.append(atomic_write_bytes(report_dir / "figures" / f"{fig.name}.svg", fig.svg))
+    manifest = folder.load()["artefacts"]
+    input_table = pd.DataFrame([{"artefact": k, "stage": v.get("stage"), "sha256": v.get("sha256")}
+                                for k, v in sorted(manifest.items())])
+    refs_used = references.groupby("source", sort=True).agg(
+        citation=("citation", "first"), caveat=("caveat", lambda s: "; ".join(sorted({c for c in s if c})))
+    ).reset_index()
+    repro_md = REPO / "docs" / "reproduction.md"
+    content = ReportContent(
+        run_name=run.config.name, date=report_date(), package_version=__version__,
+        config_text=yaml.safe_dump(run.config.model_dump(mode="json"), sort_keys=True)
+        + f"# subject: {run.subject.name} ({run.subject.citation})\n",
+        inputs=input_table, summary=summary, metrics=out_csv, reproduction=_reproduction(metrics),
+        references=refs_used, figures=figures, emg_comparison=emg_cmp, emg_onsets=onsets,
+        reproduction_markdown=repro_md.read_text() if repro_md.exists() else None,
+        derived_parameters=opt["derived_parameters.csv"], sensitivity=sens, notes=notes)
+    written.append(atomic_write_text(report_dir / "report.html", render_report(content)))
+    return written
