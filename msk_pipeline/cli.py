@@ -32,7 +32,8 @@ class Context:
 
 
 def _setup_console_logging(ctx: Context) -> None:
-    level = logging.WARNING if ctx.quiet else (logging.DEBUG if ctx.verbose > 1 else logging.INFO)
+    """Console messages: warnings only with -q, progress by default, debug detail with -v."""
+    level = logging.WARNING if ctx.quiet else (logging.DEBUG if ctx.verbose > 0 else logging.INFO)
     root = logging.getLogger("msk")
     root.setLevel(logging.DEBUG)
     for h in list(root.handlers):
@@ -43,17 +44,33 @@ def _setup_console_logging(ctx: Context) -> None:
     root.addHandler(handler)
 
 
+def _versions() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    found = []
+    for dist in ("numpy", "scipy", "pandas", "pydantic", "trimesh"):
+        try:
+            found.append(f"{dist} {version(dist)}")
+        except PackageNotFoundError:
+            pass
+    return ", ".join([f"msk-pipeline {__version__}", f"python {platform.python_version()}", *found])
+
+
 def _file_logging(folder: Path) -> logging.Handler:
+    """Append this run's messages, command line and versions to ``<run folder>/msk.log``."""
     folder.mkdir(parents=True, exist_ok=True)
     handler = logging.FileHandler(folder / "msk.log", encoding="utf-8")
     handler.setLevel(logging.DEBUG)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
     logging.getLogger("msk").addHandler(handler)
     log.debug("command: %s", shlex.join(["msk", *sys.argv[1:]]))
-    import numpy, scipy, trimesh  # noqa: E401
-    log.debug("versions: msk-pipeline %s, python %s, numpy %s, scipy %s, trimesh %s", __version__,
-              platform.python_version(), numpy.__version__, scipy.__version__, trimesh.__version__)
+    log.debug("cwd: %s", Path.cwd())
+    log.debug("versions: %s", _versions())
     return handler
+
+
+def _log_to_file_only(handler: logging.Handler, level: int, message: str) -> None:
+    handler.handle(logging.LogRecord("msk", level, __file__, 0, message, None, None))
 
 
 def _report_diagnostics(ctx: Context, stage: str, diag) -> None:
@@ -66,12 +83,32 @@ def _report_diagnostics(ctx: Context, stage: str, diag) -> None:
                               f"first: {diag.items[0]['message']}")
 
 
+def _report_recorded(ctx: Context, run, stage) -> None:
+    """Warnings of a stage that is up to date, as recorded by its last run."""
+    from msk_pipeline.pipeline import recorded_diagnostics
+
+    n, lines = recorded_diagnostics(run, stage)
+    if not n:
+        return
+    for line in lines:
+        log.warning("warning: %s (last run): %s", stage.name, line)
+    if ctx.strict:
+        first = lines[0].split("; first: ", 1)[-1] if lines else ""
+        raise DegenerateError(f"{stage.name}: {n} degenerate case(s) recorded by its last run and --strict "
+                              f"is set; first: {first}")
+
+
 def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = True, **kwargs) -> None:
     from msk_pipeline.config.load import load_run_config
     from msk_pipeline.io.lock import folder_lock
 
+    t0 = time.perf_counter()
     run = load_run_config(config)
-    handler = _file_logging(run.folder)
+    try:
+        handler = _file_logging(run.folder)
+    except OSError as exc:
+        raise MskError(f"cannot create the run folder or its msk.log ({exc.strerror or exc})",
+                       file=str(run.folder)) from None
     try:
         with folder_lock(run.folder, timeout_s=ctx.wait):
             for name in stage_names:
@@ -81,12 +118,21 @@ def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = Tr
                     continue
                 if not force and is_fresh(run, stage):
                     log.info("%s: up to date", name)
+                    _report_recorded(ctx, run, stage)
                     continue
+                log.debug("%s: running", name)
                 written, diag, seconds = run_stage(run, stage, **(kwargs if name == "sensitivity" else {}))
                 log.info("%s: wrote %d artefact(s) in %.2f s to %s", name, len(written), seconds, run.folder)
                 for path in written:
                     log.debug("  %s", path)
                 _report_diagnostics(ctx, name, diag)
+        log.debug("done in %.2f s", time.perf_counter() - t0)
+    except MskError as exc:
+        _log_to_file_only(handler, logging.ERROR, f"error: {exc}")
+        raise
+    except BaseException as exc:
+        _log_to_file_only(handler, logging.ERROR, f"internal error: {exc.__class__.__name__}: {exc}")
+        raise
     finally:
         logging.getLogger("msk").removeHandler(handler)
         handler.close()
@@ -113,7 +159,7 @@ def _guard(ctx: Context, fn, *args, **kwargs) -> None:
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="msk")
-@click.option("-v", "--verbose", count=True, help="More output (-vv for debug messages).")
+@click.option("-v", "--verbose", count=True, help="More output: debug messages and the artefacts written.")
 @click.option("-q", "--quiet", is_flag=True, help="Only warnings and errors.")
 @click.option("--debug", is_flag=True, help="Show tracebacks of errors.")
 @click.option("--strict", is_flag=True, help="Turn degenerate-numerics warnings into errors.")
@@ -134,7 +180,7 @@ def cli(click_ctx, verbose, quiet, debug, strict, wait):
 
 
 def _stage_command(stage):
-    @click.argument("config", type=click.Path(dir_okay=False))
+    @click.argument("config", type=click.Path())
     @click.pass_obj
     def command(ctx: Context, config: str):
         _guard(ctx, _execute, ctx, config, [stage.name])
@@ -150,7 +196,7 @@ for _stage in STAGES:
 
 
 @cli.command("sensitivity")
-@click.argument("config", type=click.Path(dir_okay=False))
+@click.argument("config", type=click.Path())
 @click.option("--jobs", type=int, default=None, help="Local worker processes (default: all cores).")
 @click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:8786.")
 @click.option("--no-resume", is_flag=True, help="Ignore partial results of an earlier run.")
@@ -165,7 +211,7 @@ def sensitivity_command(ctx: Context, config, jobs, scheduler, no_resume):
 
 
 @cli.command("run")
-@click.argument("config", type=click.Path(dir_okay=False))
+@click.argument("config", type=click.Path())
 @click.option("--force", is_flag=True, help="Rerun every stage even if its outputs are up to date.")
 @click.option("--with-sensitivity", is_flag=True, help="Also run the sensitivity stage.")
 @click.pass_obj

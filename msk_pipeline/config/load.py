@@ -8,11 +8,24 @@
 ... except ConfigError as e:
 ...     print(str(e).split(": ", 1)[1])
 subjet: unknown key (did you mean 'subject'?)
+
+Units are part of the key names (``step_deg``, ``l_fib_m``, ``origin_mm``);
+a key with the wrong unit, without one, or a value carrying its own unit is
+refused with a hint:
+
+>>> _ = p.write_text("name: x\\nsubject: s.yaml\\nmovement: {kind: abduction, step: 10}\\n")
+>>> try:
+...     load_yaml(p, RunConfig)
+... except ConfigError as e:
+...     print(str(e).split(": ", 1)[1])
+movement.step: unknown key: the unit is part of the key name; did you mean 'step_deg' (value in deg)?
 """
 
 from __future__ import annotations
 
 import difflib
+import re
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
@@ -26,76 +39,230 @@ from msk_pipeline.errors import ConfigError
 
 M = TypeVar("M", bound=BaseModel)
 
+#: Unit suffixes of config keys, and the unit each stands for.
+UNIT_SUFFIXES = {"mm": "mm", "cm": "cm", "m": "m", "cm2": "cm2", "deg": "deg", "rad": "rad", "s": "s",
+                 "ms": "ms", "n": "N", "kg": "kg", "g": "g", "kg_m3": "kg/m3", "m_s2": "m/s2", "nm": "N m"}
+_SUFFIX_RE = re.compile(r"^(?P<stem>.+?)_(?P<unit>" + "|".join(sorted(UNIT_SUFFIXES, key=len, reverse=True))
+                        + r")$")
+_VALUE_WITH_UNIT = re.compile(r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[A-Za-z%/^0-9 ]*[A-Za-z%]+\s*$")
+
+
+_SafeBase = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml when present: same grammar, faster
+
+
+class _UniqueKeyLoader(_SafeBase):
+    """A safe loader that refuses a key given twice in one mapping (YAML keeps the last silently)."""
+
+
+def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: bool = False):
+    seen: dict = {}
+    for key_node, _value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            hash(key)
+        except TypeError:
+            continue  # reported by the base constructor as an unhashable key
+        if key in seen:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"key {key!r} is given twice (first on line {seen[key] + 1})", mark)
+        seen[key] = key_node.start_mark.line
+    return yaml.constructor.SafeConstructor.construct_mapping(loader, node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def parse_yaml_text(text: str, *, file: str) -> dict:
+    """Parse YAML text into a mapping; :class:`ConfigError` (one line, with line and column) if not."""
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        if isinstance(exc, yaml.reader.ReaderError):
+            where = f"character {exc.position}: "
+            problem = f"unacceptable character #x{exc.character:04x}" if isinstance(exc.character, int) \
+                else str(exc.reason)
+        else:
+            problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError(f"{where}YAML does not parse ({problem})", file=file) from None
+    except RecursionError:
+        raise ConfigError("YAML is nested too deeply", file=file) from None
+    if data is None:
+        raise ConfigError("file is empty, expected a YAML mapping", file=file)
+    if not isinstance(data, dict):
+        raise ConfigError(f"top level is a {type(data).__name__}, expected a mapping of keys", file=file)
+    return data
+
+
+def _short_path(path, limit: int = 200) -> str:
+    text = repr(str(path))[1:-1] if any(ord(c) < 32 for c in str(path)) else str(path)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
 
 def _read_mapping(path: Path) -> dict:
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError("file not found", file=str(path)) from None
     except IsADirectoryError:
         raise ConfigError("is a directory, expected a YAML file", file=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read file ({exc.__class__.__name__}: {exc})", file=str(path)) from None
+    except PermissionError:
+        raise ConfigError("permission denied, cannot read the file", file=str(path)) from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read file ({exc.__class__.__name__}: {exc.strerror or exc})",
+                          file=_short_path(path)) from None
+    except ValueError as exc:      # e.g. an embedded null byte
+        raise ConfigError(f"is not a usable file name ({exc})", file=_short_path(path)) from None
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError(f"{where}YAML does not parse ({problem})", file=str(path)) from None
-    if data is None:
-        raise ConfigError("file is empty, expected a YAML mapping", file=str(path))
-    if not isinstance(data, dict):
-        raise ConfigError(f"top level is a {type(data).__name__}, expected a mapping of keys",
-                          file=str(path))
-    return data
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+                          "expected a YAML file", file=str(path)) from None
+    return parse_yaml_text(text, file=str(path))
+
+
+# -- from pydantic errors to one line ---------------------------------------------------------
+def _is_model(t) -> bool:
+    return isinstance(t, type) and issubclass(t, BaseModel)
+
+
+def _strip(annotation):
+    """Drop ``Annotated`` and ``None`` from an annotation; a union keeps its first model arm."""
+    while typing.get_origin(annotation) is typing.Annotated:
+        annotation = typing.get_args(annotation)[0]
+    args = [a for a in (typing.get_args(annotation) or ()) if a is not type(None)]
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        models = [a for a in args if _is_model(_strip(a))]
+        return _strip(models[0]) if models else (_strip(args[0]) if len(args) == 1 else annotation)
+    return annotation
+
+
+def _step(annotation, key):
+    """The annotation reached from ``annotation`` by one element of an error location."""
+    annotation = _strip(annotation)
+    if _is_model(annotation):
+        field = annotation.model_fields.get(key) if isinstance(key, str) else None
+        return None if field is None else field.annotation
+    origin = typing.get_origin(annotation)
+    args = typing.get_args(annotation)
+    if origin in (list, set, frozenset) and args:
+        return args[0]
+    if origin is tuple and args:
+        return args[0] if len(args) == 2 and args[1] is Ellipsis else (
+            args[key] if isinstance(key, int) and key < len(args) else None)
+    if origin is dict and len(args) == 2:
+        return args[1]
+    return None
+
+
+def _model_at(model: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
+    current = model
+    for key in loc:
+        current = _step(current, key)
+        if current is None:
+            return None
+    current = _strip(current)
+    return current if _is_model(current) else None
 
 
 def _known_keys(model: type[BaseModel], loc: tuple) -> list[str]:
     """Field names of the sub-model reached by ``loc`` (for 'did you mean')."""
-    current: type | None = model
-    for key in loc[:-1]:
-        if current is None or not (isinstance(current, type) and issubclass(current, BaseModel)):
-            return []
-        if isinstance(key, int):
+    found = _model_at(model, loc[:-1])
+    return list(found.model_fields) if found is not None else []
+
+
+def _unit_hint(key: str, known: list[str]) -> str | None:
+    """A hint for a key whose unit differs from, or is missing from, a known key."""
+    m = _SUFFIX_RE.match(key)
+    stem = m.group("stem") if m else key
+    for k in known:
+        km = _SUFFIX_RE.match(k)
+        if km is None or km.group("stem").lower() != stem.lower():
             continue
-        field = current.model_fields.get(key)
-        if field is None:
-            return []
-        current = _model_in(field.annotation)
-    if current is not None and isinstance(current, type) and issubclass(current, BaseModel):
-        return list(current.model_fields)
-    return []
-
-
-def _model_in(annotation) -> type | None:
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in getattr(annotation, "__args__", ()) or ():
-        found = _model_in(arg)
-        if found is not None:
-            return found
+        unit = UNIT_SUFFIXES[km.group("unit")]
+        if m is None:
+            return f"the unit is part of the key name; did you mean {k!r} (value in {unit})?"
+        return (f"this value is given in {unit}, not {UNIT_SUFFIXES[m.group('unit')]}: "
+                f"use {k!r} and convert the value")
     return None
 
 
-def format_validation_error(exc: ValidationError, model: type[BaseModel]) -> tuple[str, str]:
-    """(field path, message) of the first error, in plain words."""
-    err = exc.errors()[0]
+def _path(loc: tuple, data) -> str:
+    """Dotted field path; a list element with an ``id`` (or ``name``) is named by it."""
+    parts, node = [], data
+    for key in loc:
+        label = str(key)
+        if isinstance(key, int) and isinstance(node, list) and 0 <= key < len(node):
+            item = node[key]
+            if isinstance(item, dict):
+                ident = item.get("id", item.get("name"))
+                if isinstance(ident, str) and ident and re.fullmatch(r"[A-Za-z0-9_.-]+", ident):
+                    label = ident
+            node = item
+        elif isinstance(node, dict):
+            node = node.get(key)
+        else:
+            node = None
+        parts.append(label)
+    return ".".join(parts) or "(top level)"
+
+
+def _short(value, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def format_validation_error(exc: ValidationError, model: type[BaseModel], data=None) -> tuple[str, str]:
+    """(field path, message) of the first error, in plain words.
+
+    ``data`` (the validated input, optional) lets list elements be named by their id.
+    """
+    errors = exc.errors()
+    # an unknown key first: a misspelt key also shows up as a missing one, and the unknown key
+    # (with its suggestion) is the one to fix
+    err = next((e for e in errors if e.get("type") == "extra_forbidden"), errors[0])
     loc = tuple(err.get("loc", ()))
-    field = ".".join(str(x) for x in loc) or "(top level)"
     kind = err.get("type", "")
+    got = err.get("input")
+    if kind == "missing" and loc and isinstance(loc[-1], int):
+        # a fixed-length list (x, y, z) that is too short
+        parent = loc[:-1]
+        n_missing = sum(1 for e in errors if e.get("type") == "missing" and tuple(e.get("loc", ()))[:-1] == parent)
+        return _path(parent, data), (f"has {loc[-1]} value(s), expected {loc[-1] + n_missing} "
+                                     f"(a list such as [x, y, z])")
+    field = _path(loc, data)
     if kind == "extra_forbidden":
+        key = str(loc[-1])
         known = _known_keys(model, loc)
-        close = difflib.get_close_matches(str(loc[-1]), known, n=1, cutoff=0.6)
+        unit = _unit_hint(key, known)
+        if unit:
+            return field, f"unknown key: {unit}"
+        close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]!r}?)" if close else (f" (expected one of: {', '.join(known)})" if known else "")
         return field, f"unknown key{hint}"
     if kind == "missing":
         return field, "required key is missing"
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return field, f"expected a mapping of keys (got {_short(got)})"
+    if kind == "tuple_type" or kind == "list_type":
+        return field, f"expected a list (got {_short(got)})"
+    if kind == "too_long" and isinstance(got, (list, tuple)):
+        return field, f"has {len(got)} values, expected fewer (a list such as [x, y, z])"
+    if kind in ("float_parsing", "int_parsing", "float_type", "int_type") and isinstance(got, str) \
+            and _VALUE_WITH_UNIT.match(got):
+        m = _SUFFIX_RE.match(str(loc[-1])) if loc else None
+        unit = f" ({UNIT_SUFFIXES[m.group('unit')]})" if m else ""
+        return field, (f"expected a plain number (got {_short(got)}); the unit is fixed by the key "
+                       f"name{unit}, do not write it in the value")
+    if kind == "finite_number":
+        return field, f"must be a finite number (got {_short(got)})"
     msg = err.get("msg", "invalid value")
-    msg = msg.replace("Value error, ", "")
-    got = err.get("input")
-    if kind not in ("model_type",) and not isinstance(got, (dict, list)):
-        msg = f"{msg} (got {got!r})"
+    msg = msg.replace("Value error, ", "").replace("Assertion failed, ", "")
+    if not isinstance(got, (dict, list)):
+        msg = f"{msg} (got {_short(got)})"
     return field, msg
 
 
@@ -106,12 +273,16 @@ def load_yaml(path: str | Path, model: type[M]) -> M:
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        field, message = format_validation_error(exc, model)
+        field, message = format_validation_error(exc, model, data)
         raise ConfigError(message, file=str(path), field=field) from None
 
 
 def load_subject(path: str | Path) -> SubjectConfig:
     return load_yaml(path, SubjectConfig)
+
+
+def _inside(folder: Path, root: Path) -> bool:
+    return root in folder.parents
 
 
 @dataclass(frozen=True)
@@ -131,14 +302,20 @@ class Run:
     def folder(self) -> Path:
         """``<output root>/<run name>``: never outside the output root (names have no '/')."""
         folder = (self.output_root / self.config.name).resolve()
-        if self.output_root not in folder.parents:
-            raise ConfigError("run folder would land outside output.root", file=str(self.config_path),
-                              field="name")
+        if not _inside(folder, self.output_root):
+            raise ConfigError(f"run folder {folder} would land outside output.root ({self.output_root}); "
+                              "give a plain name", file=str(self.config_path), field="name")
         return folder
 
     @property
     def report_folder(self) -> Path:
-        return (self.config_path.parent / self.config.output.reports).resolve() / self.config.name
+        """``<reports>/<run name>``: never outside the reports folder."""
+        reports = (self.config_path.parent / self.config.output.reports).resolve()
+        folder = (reports / self.config.name).resolve()
+        if not _inside(folder, reports):
+            raise ConfigError(f"report folder {folder} would land outside output.reports ({reports}); "
+                              "give a plain name", file=str(self.config_path), field="name")
+        return folder
 
     def subject_file(self, relative: str) -> Path:
         """A path named in the subject file, resolved relative to it."""
@@ -149,11 +326,24 @@ class Run:
 
 
 def load_run_config(path: str | Path) -> Run:
-    """Load a run config and the subject it names."""
-    path = Path(path).resolve()
+    """Load a run config and the subject it names (paths resolved relative to the config)."""
+    try:
+        path = Path(path).resolve()
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"is not a usable file name ({exc})", file=_short_path(path)) from None
     config = load_yaml(path, RunConfig)
-    subject_path = (path.parent / config.subject).resolve()
-    if not subject_path.exists():
-        raise ConfigError(f"subject file {subject_path} not found", file=str(path), field="subject")
+    try:
+        subject_path = (path.parent / config.subject).resolve()
+        exists, is_file = subject_path.exists(), subject_path.is_file()
+    except (OSError, ValueError) as exc:   # a null byte, a name too long for the file system
+        raise ConfigError(f"subject {_short(config.subject)} is not a usable file name "
+                          f"({getattr(exc, 'strerror', None) or exc})", file=str(path), field="subject") from None
+    if not exists:
+        raise ConfigError(f"subject file {_short_path(subject_path)} not found", file=str(path), field="subject")
+    if not is_file:
+        raise ConfigError(f"subject {_short_path(subject_path)} is not a file, expected a YAML subject file",
+                          file=str(path), field="subject")
     subject = load_subject(subject_path)
-    return Run(config, path, subject, subject_path)
+    run = Run(config, path, subject, subject_path)
+    run.folder, run.report_folder  # noqa: B018 -- refuse a run name that escapes the output folders now
+    return run

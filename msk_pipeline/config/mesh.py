@@ -9,19 +9,30 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from msk_pipeline.config.base import Model, Vec3
 
 
 class RegionSpec(Model):
-    """A bounding region in the scan frame restricting where an attachment may be found.
+    """A bounding region restricting where an attachment may be found.
 
     Points count when they lie inside the axis-aligned box (any bound may be left out).
+    The box is in the scan frame by default; ``frame: global`` or ``frame: humerus``
+    gives it in the model frames of the thesis (mm; see :mod:`msk_pipeline.mesh.frames`),
+    which is handier for a band such as "40-55 % of the humerus below the head top".
     """
 
     min_mm: tuple[float | None, float | None, float | None] = (None, None, None)
     max_mm: tuple[float | None, float | None, float | None] = (None, None, None)
+    frame: Literal["scan", "global", "humerus"] = "scan"
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for axis, (lo, hi) in enumerate(zip(self.min_mm, self.max_mm)):
+            if lo is not None and hi is not None and lo >= hi:
+                raise ValueError(f"min_mm[{axis}] ({lo}) must be below max_mm[{axis}] ({hi})")
+        return self
 
 
 class AttachmentSpec(Model):
@@ -60,6 +71,19 @@ class FrameOverrides(Model):
     superior: Vec3 | None = None
     posterior: Vec3 | None = None
     humerus_cog_mm: Vec3 | None = None
+    cog_method: Literal["segment_midlength", "bone_centroid"] = Field(
+        default="segment_midlength",
+        description="humerus COG when humerus_cog_mm is not given: on the long axis halfway "
+                    "between head top and distal end (the cylinder model of Section 5.1.4), "
+                    "or the volume centroid of the humerus mesh")
+
+    @model_validator(mode="after")
+    def _non_zero(self):
+        for name in ("humerus_axis", "lateral", "superior", "posterior"):
+            v = getattr(self, name)
+            if v is not None and sum(x * x for x in v) < 1e-12:
+                raise ValueError(f"{name} must be a non-zero direction")
+        return self
 
 
 class MeshSubjectConfig(Model):

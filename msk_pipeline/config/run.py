@@ -82,7 +82,8 @@ class OutputConfig(Model):
 class RunConfig(Model):
     """One run: ``msk STAGE run.yaml``."""
 
-    name: str = Field(min_length=1, description="run folder name: letters, digits, '_', '.', '-'")
+    name: str = Field(min_length=1, max_length=100,
+                      description="run folder name: letters, digits, '_', '.', '-'")
     subject: str = Field(description="subject file, relative to this config")
     movement: MovementConfig
     paths: PathConfig = PathConfig()

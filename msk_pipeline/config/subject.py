@@ -21,6 +21,22 @@ from msk_pipeline.config.base import Model, Vec2, Vec3
 from msk_pipeline.config.mesh import MeshSubjectConfig
 
 
+#: Lengths in metres above this are taken for a unit slip (a value in mm under an ``_m`` key).
+MAX_LENGTH_M = 2.0
+#: Line coordinates (mm) must span at least this much (else metres under an ``_mm`` key) ...
+MIN_SPAN_MM = 1.0
+#: ... and stay within this distance of the frame origins (else a unit slip the other way).
+MAX_COORD_MM = 2000.0
+
+
+def _plausible_metres(model, names) -> None:
+    for name in names:
+        value = getattr(model, name)
+        if value is not None and value > MAX_LENGTH_M:
+            raise ValueError(f"{name} = {value:g} m is not a plausible length for an arm (expected "
+                             f"< {MAX_LENGTH_M:g} m); was it given in mm? The unit is fixed by the key name")
+
+
 class LineSpec(Model):
     """One line of action: origin (global frame), insertion and torus centre (humerus frame)."""
 
@@ -43,6 +59,11 @@ class HillSpec(Model):
     l_ofib_m: float = Field(gt=0, description="rest length for the passive element [m]")
     l_opt_m: float = Field(gt=0, description="optimal length [m]")
     pe_max: float = Field(gt=0, description="elongation of the parallel element at F_max [-]")
+
+    @model_validator(mode="after")
+    def _metres(self):
+        _plausible_metres(self, ("l_fib_m", "l_ofib_m", "l_opt_m"))
+        return self
 
 
 class PartSpec(Model):
@@ -76,6 +97,11 @@ class LayerSpec(Model):
     b_m: float = Field(gt=0, description="half depth (along humerus Y) [m]")
     l_m: float = Field(gt=0, description="length [m]")
     density_kg_m3: float | None = Field(default=None, gt=0)
+
+    @model_validator(mode="after")
+    def _metres(self):
+        _plausible_metres(self, ("a_m", "b_m", "l_m"))
+        return self
 
 
 class SegmentSpec(Model):
@@ -144,6 +170,14 @@ class SubjectConfig(Model):
                     if line.id in ids:
                         raise ValueError(f"line id {line.id} is used twice")
                     ids.add(line.id)
+        coords = [abs(x) for p in self.parts for line in p.lines or []
+                  for v in (line.origin_mm, line.insertion_mm, line.torus_mm) for x in v]
+        if coords and max(coords) < MIN_SPAN_MM:
+            raise ValueError(f"every line coordinate is below {MIN_SPAN_MM:g} mm: were they given in "
+                             "metres? Keys ending in _mm take millimetres")
+        if coords and max(coords) > MAX_COORD_MM:
+            raise ValueError(f"a line coordinate is {max(coords):g} mm from its frame origin (expected "
+                             f"< {MAX_COORD_MM:g} mm); check the unit (keys ending in _mm take millimetres)")
         return self
 
     @property

@@ -41,6 +41,30 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     return path
 
 
+#: Names of the temporary files of :func:`atomic_write_bytes` (``.<name>.<random>.tmp``).
+TEMP_GLOB = ".*.tmp"
+
+
+def remove_stale_temporaries(root: str | Path) -> list[Path]:
+    """Delete temporary files that a killed writer left under ``root``; returns them.
+
+    Call only while holding the folder's lock (:func:`msk_pipeline.io.lock.folder_lock`),
+    when no other writer can be using them.
+    """
+    removed = []
+    root = Path(root)
+    if not root.is_dir():
+        return removed
+    for tmp in sorted(root.rglob(TEMP_GLOB)):
+        if tmp.is_file() and not tmp.is_symlink():
+            try:
+                tmp.unlink()
+                removed.append(tmp)
+            except FileNotFoundError:
+                pass
+    return removed
+
+
 def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 

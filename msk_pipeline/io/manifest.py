@@ -47,19 +47,46 @@ class RunFolder:
 
     # -- manifest --------------------------------------------------------
     def load(self) -> dict:
+        """The manifest, with the entries of an interrupted write resolved.
+
+        An artefact is written in three steps: the manifest records the new
+        entry as ``pending``, the file is renamed into place, the manifest
+        makes the pending entry current.  A process killed between the steps
+        leaves a pending entry; it is taken when the file on disk has its hash
+        (the rename happened) and dropped otherwise, so every entry matches its
+        file.
+        """
         if not self.path.exists():
             return {"schema": MANIFEST_SCHEMA, "artefacts": {}}
         try:
-            data = json.loads(self.path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ArtefactError(f"manifest is not valid JSON ({exc})", file=str(self.path)) from exc
-        if not isinstance(data, dict) or data.get("schema") != MANIFEST_SCHEMA:
+            data = json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ArtefactError(f"manifest is not valid JSON ({' '.join(str(exc).split())}); "
+                                "rerun with --force", file=str(self.path)) from exc
+        if not isinstance(data, dict) or data.get("schema") != MANIFEST_SCHEMA \
+                or not isinstance(data.get("artefacts"), dict):
             raise ArtefactError(
                 f"manifest schema {data.get('schema') if isinstance(data, dict) else '?'} is not "
                 f"{MANIFEST_SCHEMA}; rerun with --force",
                 file=str(self.path),
             )
+        artefacts = data["artefacts"]
+        for name in [n for n, e in artefacts.items() if isinstance(e, dict) and "pending" in e]:
+            entry = artefacts[name]
+            pending = entry.pop("pending")
+            target = self.root / name
+            if target.is_file() and sha256_file(target) == pending.get("sha256"):
+                artefacts[name] = pending
+            elif "sha256" not in entry:
+                del artefacts[name]
         return data
+
+    def _load_for_write(self) -> dict:
+        """The manifest, or a new one if it is unreadable (a rerun replaces what it lists)."""
+        try:
+            return self.load()
+        except ArtefactError:
+            return {"schema": MANIFEST_SCHEMA, "artefacts": {}}
 
     def _save(self, data: dict) -> None:
         atomic_write_text(self.path, json.dumps(data, indent=2, sort_keys=True) + "\n")
@@ -72,16 +99,20 @@ class RunFolder:
                     config_sha256: str | None = None) -> Path:
         """Write artefact ``name`` (a path relative to the folder) and record it."""
         target = self.root / name
-        atomic_write_bytes(target, data)
-        manifest = self.load()
-        manifest["artefacts"][name] = {
+        entry = {
             "stage": stage,
             "sha256": sha256_bytes(data),
             "inputs": dict(sorted((inputs or {}).items())),
             "config_sha256": config_sha256,
             "package_version": __version__,
         }
-        self._save(manifest)
+        manifest = self._load_for_write()
+        previous = manifest["artefacts"].get(name)
+        manifest["artefacts"][name] = {**(previous or {}), "pending": entry}
+        self._save(manifest)                      # 1: announce the new content
+        atomic_write_bytes(target, data)          # 2: rename it into place
+        manifest["artefacts"][name] = entry
+        self._save(manifest)                      # 3: make it current
         return target
 
     def write_csv(self, name: str, df: pd.DataFrame, **kw) -> Path:
@@ -111,10 +142,19 @@ class RunFolder:
         if expect_stage and entry.get("stage") != expect_stage:
             raise ArtefactError(f"artefact was written by stage {entry.get('stage')!r}, "
                                 f"expected {expect_stage!r}", file=str(target))
+        if not target.is_file():
+            raise ArtefactError("is not a file, expected an artefact", file=str(target))
         data = target.read_bytes()
-        if sha256_bytes(data) != entry["sha256"]:
+        if sha256_bytes(data) != entry.get("sha256"):
             raise ArtefactError("artefact content does not match its manifest hash "
-                                "(changed by hand or truncated); rerun the stage", file=str(target))
+                                f"(changed by hand, copied from another run or truncated); rerun "
+                                f"`msk {entry.get('stage') or expect_stage}`", file=str(target))
+        artefacts = self.load()["artefacts"]
+        for key, digest in (entry.get("inputs") or {}).items():
+            current = artefacts.get(key)
+            if current is not None and current.get("sha256") != digest:
+                raise ArtefactError(f"artefact is stale: it was made from another version of {key}; "
+                                    f"rerun `msk {entry.get('stage') or expect_stage}`", file=str(target))
         return data
 
     def read_csv(self, name: str, **kw) -> pd.DataFrame:

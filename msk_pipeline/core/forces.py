@@ -1,0 +1,183 @@
+"""Muscle forces along a movement: Hill model + inverse dynamics + static optimisation.
+
+One pure function, :func:`muscle_forces`, ties the dynamics core together for a
+sampled movement (F frames, n lines):
+
+1. line velocities ``dL/dt`` from the lengths on the (possibly non-uniform)
+   time grid (``numpy.gradient``, second order inside and at the ends);
+2. Hill model (Section 6.2): active capacity ``F_max F_L(L) F_v(v)``, passive
+   ``F_PE(L)`` and damping ``F_DE(v)`` per line;
+3. required moment about the GH centre (Eq. 5.63, :mod:`.dynamics`);
+4. static optimisation of Eq. 8.1 (:mod:`.optimisation`) in which the passive
+   and damping forces act along their lines as *known* forces and only the
+   contractile forces are optimised, ``0 <= F_CE <= F_max F_L F_v``.
+
+The model's per-line arrays are consumed as they are: ``model.hill.f_max`` and
+``model.pcsa`` are each line's share of its part (the model builder shares
+Table 8.6 and Table 8.1 equally among a part's lines; see docs/notes/dynamics.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from msk_pipeline.core import hill as hill_model
+from msk_pipeline.core.dynamics import required_moment
+from msk_pipeline.core.model import ShoulderModel
+from msk_pipeline.core.optimisation import OptimisationResult, static_optimisation
+from msk_pipeline.errors import MskError
+
+
+@dataclass(frozen=True)
+class ForceResult:
+    """Forces of every line at every frame (SI units; shapes (F, n) unless noted)."""
+
+    time_s: np.ndarray                 # (F,)
+    velocity_m_s: np.ndarray           # dL/dt, > 0 lengthening
+    force_length_n: np.ndarray         # F_L (Eq. 6.8, includes F_max)
+    force_velocity: np.ndarray         # F_v (Eq. 6.9), -
+    capacity_n: np.ndarray             # F_L F_v: upper bound of F_CE
+    active_force_n: np.ndarray         # F_CE from the optimisation
+    passive_force_n: np.ndarray        # F_PE (0 when include_passive is False)
+    damping_force_n: np.ndarray        # F_DE (0 when include_passive is False)
+    total_force_n: np.ndarray          # F_CE + F_PE + F_DE (Eq. 8.2)
+    activation: np.ndarray             # N_a = F_CE / capacity (Eq. 6.7), 0 where capacity is 0
+    required_moment_nm: np.ndarray     # (F, 3) global, about the GH centre
+    reserve_nm: np.ndarray             # (F, 3) reserve torques
+    residual_nm: np.ndarray            # (F, 3) required - muscles - reserve
+    needs_reserve: np.ndarray          # (F,) bool
+    converged: np.ndarray              # (F,) bool
+    optimisation: OptimisationResult
+    derived_parameters: pd.DataFrame   # name, part, value, unit (Table 8.7 derived rows)
+    enforce: str = "all"               # which moment components were imposed
+
+    # short aliases used by the simulate stage
+    @property
+    def total_n(self) -> np.ndarray:
+        return self.total_force_n
+
+    @property
+    def active_n(self) -> np.ndarray:
+        return self.active_force_n
+
+    @property
+    def passive_n(self) -> np.ndarray:
+        return self.passive_force_n
+
+    @property
+    def damping_n(self) -> np.ndarray:
+        return self.damping_force_n
+
+    @property
+    def required_nm(self) -> np.ndarray:
+        return self.required_moment_nm
+
+
+def line_velocities(time_s, lengths_m) -> np.ndarray:
+    """``dL/dt`` (F, n) in m/s on a possibly non-uniform, strictly increasing time grid.
+
+    Second-order finite differences (``numpy.gradient``); zero for a single frame.
+
+    >>> import numpy as np
+    >>> t = np.array([0.0, 0.1, 0.3, 0.6])
+    >>> line_velocities(t, (2.0 * t + 1.0)[:, None]).ravel().round(12).tolist()
+    [2.0, 2.0, 2.0, 2.0]
+    """
+    t = np.asarray(time_s, dtype=float)
+    L = np.asarray(lengths_m, dtype=float)
+    if t.shape[0] == 1:
+        return np.zeros_like(L)
+    return np.gradient(L, t, axis=0, edge_order=2 if t.shape[0] >= 3 else 1)
+
+
+def derived_parameters(model: ShoulderModel) -> pd.DataFrame:
+    """Derived Hill parameters per part (Table 8.7): ``C_short, C_leng, v_max, k_DE``.
+
+    Columns ``name, part, value, unit``.  ``C_short, C_leng, v_max`` are part
+    properties (taken from the part's first line); ``k_DE`` uses the part's
+    whole ``F_max`` (the sum of its lines' shares) so that it compares with the table.
+    """
+    h = model.hill
+    d = hill_model.derive(h)
+    rows = []
+    for p_idx, part in enumerate(model.part_ids):
+        lines = np.flatnonzero(np.asarray(model.part_index) == p_idx)
+        if lines.size == 0:
+            continue
+        i = lines[0]
+        f_max_part = float(np.sum(h.f_max[lines]))
+        rows += [
+            {"name": "C_short", "part": part, "value": float(d.c_short[i]), "unit": "-"},
+            {"name": "C_leng", "part": part, "value": float(d.c_leng[i]), "unit": "-"},
+            {"name": "v_max", "part": part, "value": float(d.v_max[i]), "unit": "m/s"},
+            {"name": "k_DE", "part": part,
+             "value": float(hill_model.k_de(f_max_part, h.l_opt[i])), "unit": "N s/m"},
+        ]
+    return pd.DataFrame(rows, columns=["name", "part", "value", "unit"])
+
+
+def _check(time_s, rotation, omega, alpha, lengths, arms, n):
+    t = np.asarray(time_s, dtype=float)
+    if t.ndim != 1 or t.size == 0:
+        raise MskError(f"expected a non-empty 1-D time grid, got shape {t.shape}", field="time_s")
+    F = t.size
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise MskError("the time grid must be finite and strictly increasing", field="time_s")
+    L = np.asarray(lengths, dtype=float)
+    a = np.asarray(arms, dtype=float)
+    for name, arr, shape in (("lengths_m", L, (F, n)), ("moment_arms", a, (F, n, 3)),
+                             ("rotation", np.shape(rotation), (F, 3, 3)),
+                             ("omega", np.shape(omega), (F, 3)), ("alpha", np.shape(alpha), (F, 3))):
+        got = arr if isinstance(arr, tuple) else arr.shape
+        if tuple(got) != shape:
+            raise MskError(f"expected shape {shape}, got {tuple(got)}", field=name)
+    if not np.all(np.isfinite(L)) or np.any(L <= 0):
+        bad = np.argwhere(~np.isfinite(L) | (L <= 0))[0].tolist()
+        raise MskError(f"line lengths must be positive and finite; bad (frame, line) {bad}",
+                       field="lengths_m")
+    return t, L, a
+
+
+def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_m, arms, *,
+                  gravity_m_s2=9.81, cost_exponent=3.0, enforce="all", axis=None,
+                  reserve_weight=1.0e6, reserve_tol_nm=1.0e-3,
+                  include_passive=True) -> ForceResult:
+    """Hill forces, required moment and optimal active forces for a movement.
+
+    Parameters
+    ----------
+    model : the shoulder model (per-line Hill parameters and PCSA, segment, ``gh_h``).
+    time_s : (F,) strictly increasing time grid, s (may be non-uniform).
+    rotation : (F, 3, 3) humerus orientations; ``omega``, ``alpha`` : (F, 3) global, rad/s, rad/s^2.
+    lengths_m : (F, n) line lengths, m.
+    arms : (F, n, 3) moment about the GH centre per newton of line tension (r x u, global), m.
+    gravity_m_s2 : magnitude along -Y global (or a global 3-vector).
+    cost_exponent, enforce, axis, reserve_weight, reserve_tol_nm :
+        see :func:`msk_pipeline.core.optimisation.static_optimisation`.
+    include_passive : when False, the passive and damping forces are zero (the
+        equilibrium is carried by the contractile forces alone).
+    """
+    n = model.n_lines
+    t, L, a = _check(time_s, rotation, omega, alpha, lengths_m, arms, n)
+    v = line_velocities(t, L)
+    hf = hill_model.hill_forces(L, v, model.hill)
+    if include_passive:
+        passive, damping = hf.passive_n, hf.damping_n
+    else:
+        passive = np.zeros_like(L)
+        damping = np.zeros_like(L)
+    m_req = required_moment(rotation, omega, alpha, model.segment, model.gh_h, gravity_m_s2)
+    opt = static_optimisation(a, m_req, hf.capacity_n, model.pcsa, known_forces=passive + damping,
+                              cost_exponent=cost_exponent, enforce=enforce, axis=axis,
+                              reserve_weight=reserve_weight, reserve_tol_nm=reserve_tol_nm)
+    return ForceResult(
+        time_s=t, velocity_m_s=v, force_length_n=hf.force_length_n,
+        force_velocity=hf.force_velocity, capacity_n=hf.capacity_n,
+        active_force_n=opt.active_n, passive_force_n=passive, damping_force_n=damping,
+        total_force_n=opt.active_n + passive + damping, activation=opt.activation,
+        required_moment_nm=m_req, reserve_nm=opt.reserve_nm, residual_nm=opt.residual_nm,
+        needs_reserve=opt.needs_reserve, converged=opt.converged, optimisation=opt,
+        derived_parameters=derived_parameters(model), enforce=str(enforce))

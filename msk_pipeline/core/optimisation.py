@@ -1,0 +1,461 @@
+"""Static optimisation of the muscle forces, all frames at once (thesis Eqs. 6.5 and 8.1).
+
+For every frame ``f`` the active (contractile) forces ``F_i >= 0`` of the
+lines solve::
+
+    minimise    sum_i (F_i / (PCSA_i sigma_0))^p  +  w sum_k (tau_k / 1 N m)^2
+    subject to  sum_i F_i a_i + tau = M_req - sum_i F_known_i a_i
+                0 <= F_i <= capacity_i
+
+where ``a_i`` (N m per N) is the moment of a unit tension of line ``i`` about
+the GH centre (``r_i x u_i``, global), ``F_known`` are forces along the lines
+that are not optimised (the passive and damping Hill forces), ``tau`` are three
+reserve torques about the joint and ``sigma_0 = 1 MPa`` scales the stresses so
+that the cost is of order one and the reserve weight ``w`` (per (N m)^2) has a
+meaning: a reserve torque is used only when its quadratic price undercuts the
+marginal muscle cost, i.e. when the muscles are (almost) at capacity.  With
+``enforce="movement_axis"`` only the component along a given axis is imposed
+and the reserve torque lies along that axis.
+
+Method (``p > 1``).  In scaled forces ``x_i = F_i / (PCSA_i sigma_0)`` with
+``B_i = PCSA_i sigma_0 a_i`` the problem is separable and strictly convex.  It
+is solved for all frames at once by a primal-dual interior-point method
+(Mehrotra predictor-corrector) whose Newton systems reduce, by the Schur
+complement of the diagonal cost Hessian, to one k x k system per frame
+(k = 3, or 1 for ``movement_axis``), solved in closed form; the reserve is
+eliminated through ``tau = lambda / (2 w)``.  Frames are solved simultaneously,
+so there is no warm start from the previous frame.  For many lines
+(``n > 50``) a cheaper phase runs first: a damped semismooth Newton ascent of
+the concave dual, in which every force has the closed form
+``x_i = clip((B_i . lambda / p)^(1 / (p - 1)), 0, u_i)``; the frames it does not
+settle within ``newton_iter`` steps go to the interior-point method.
+Finally every frame whose reserve is within ``reserve_tol_nm`` is polished by
+the same Newton iteration with the moment equations as *hard* constraints (no
+reserve), started from the interior-point multipliers: where the muscles can
+carry the moment they then do so exactly (to ``tol_nm``), and only the
+remaining frames report a reserve torque (``needs_reserve``).
+
+``p = 1`` (linear cost, no unique force sharing) is solved per frame by
+:func:`scipy.optimize.linprog` (HiGHS) with a *linear* reserve price of ``w``
+per N m (an exact penalty; documented in docs/notes/dynamics.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from msk_pipeline.errors import MskError
+
+#: Stress scale of the cost (Pa): stresses enter the cost in MPa.
+SIGMA_0_PA = 1.0e6
+
+#: Interior-point start: x = START_FRACTION * capacity.
+START_FRACTION = 0.2
+
+#: Relative Levenberg-Marquardt damping of the dual Newton steps.
+DUAL_DAMPING = 1.0e-8
+
+
+@dataclass(frozen=True)
+class OptimisationResult:
+    """Solution of the static optimisation for F frames and n lines (SI units unless noted)."""
+
+    active_n: np.ndarray            # (F, n) contractile forces F_CE, N
+    reserve_nm: np.ndarray          # (F, 3) reserve torques about the GH centre (global), N m
+    activation: np.ndarray          # (F, n) N_a = F_CE / capacity (0 where capacity is 0)
+    residual_nm: np.ndarray         # (F, 3) M_req - muscles - known forces - reserve, N m
+    needs_reserve: np.ndarray       # (F,) bool, |reserve| > reserve_tol_nm
+    multipliers: np.ndarray         # (F, 3) moment multipliers, cost units per N m
+    objective: np.ndarray           # (F,) sum_i (F_i / (PCSA_i 1 MPa))^p
+    iterations: np.ndarray          # (F,) int, Newton + interior-point iterations (LP: 1)
+    converged: np.ndarray           # (F,) bool
+    kkt_primal_nm: np.ndarray       # (F,) max |enforced residual| (with the reserve), N m
+    kkt_stationarity: np.ndarray    # (F,) max |dL/dx_i| / (1 + max_i |B_i . lambda|)
+    kkt_complementarity: np.ndarray  # (F,) max(x z_lower, (u - x) z_upper) / (1 + max_i |B_i . lambda|)
+    enforced: np.ndarray            # (F, k, 3) directions of the enforced moment components
+
+
+def _validate(arms, required, capacity, pcsa, known, cost_exponent, enforce, axis, reserve_weight):
+    arms = np.asarray(arms, dtype=float)
+    if arms.ndim != 3 or arms.shape[2] != 3:
+        raise MskError(f"expected shape (F, n, 3), got {arms.shape}", field="moment_arms")
+    F, n, _ = arms.shape
+    required = np.asarray(required, dtype=float)
+    capacity = np.asarray(capacity, dtype=float)
+    pcsa = np.asarray(pcsa, dtype=float)
+    known = np.zeros((F, n)) if known is None else np.asarray(known, dtype=float)
+    for name, arr, shape in (("required_moment", required, (F, 3)), ("capacity", capacity, (F, n)),
+                             ("pcsa", pcsa, (n,)), ("known_forces", known, (F, n))):
+        if arr.shape != shape:
+            raise MskError(f"expected shape {shape}, got {arr.shape}", field=name)
+    for name, arr in (("moment_arms", arms), ("required_moment", required), ("capacity", capacity),
+                      ("pcsa", pcsa), ("known_forces", known)):
+        if not np.all(np.isfinite(arr)):
+            bad = np.argwhere(~np.isfinite(arr))[0].tolist()
+            raise MskError(f"non-finite value at index {bad}", field=name)
+    if np.any(pcsa <= 0):
+        raise MskError("every line needs a positive PCSA", field="pcsa")
+    if np.any(capacity < 0):
+        bad = np.argwhere(capacity < 0)[0].tolist()
+        raise MskError(f"negative capacity at (frame, line) {bad}", field="capacity")
+    p = float(cost_exponent)
+    if not np.isfinite(p) or p < 1:
+        raise MskError(f"expected a number >= 1, got {cost_exponent}", field="cost_exponent")
+    if not (np.isfinite(reserve_weight) and reserve_weight > 0):
+        raise MskError(f"expected a positive number, got {reserve_weight}", field="reserve_weight")
+    if enforce == "all":
+        dirs = np.broadcast_to(np.eye(3), (F, 3, 3))
+    elif enforce == "movement_axis":
+        if axis is None:
+            raise MskError("enforce='movement_axis' needs an axis", field="axis")
+        ax = np.asarray(axis, dtype=float)
+        ax = np.broadcast_to(ax, (F, 3)) if ax.shape in ((3,), (F, 3)) else None
+        if ax is None:
+            raise MskError(f"expected shape (3,) or ({F}, 3)", field="axis")
+        norm = np.linalg.norm(ax, axis=1)
+        if not np.all(np.isfinite(norm)) or np.any(norm < 1e-12):
+            raise MskError("the movement axis must be a finite non-zero vector", field="axis")
+        dirs = (ax / norm[:, None])[:, None, :]
+    else:
+        raise MskError(f"expected 'all' or 'movement_axis', got {enforce!r}", field="enforce")
+    return arms, required, capacity, pcsa, known, p, np.ascontiguousarray(dirs)
+
+
+def _cost_derivatives(x, p):
+    """First and second derivative of x^p for x > 0."""
+    if p == 1.0:
+        return np.ones_like(x), np.zeros_like(x)
+    if p == 2.0:
+        return 2.0 * x, np.full_like(x, 2.0)
+    if p == 3.0:
+        return 3.0 * x * x, 6.0 * x
+    xp2 = x ** (p - 2.0)
+    return p * x * xp2, p * (p - 1.0) * xp2
+
+
+def _cholesky_solver(S):
+    """Solver for symmetric positive definite k x k systems (k = 1 or 3), one per frame.
+
+    ``S`` is a nested list ``S[i][j]`` of (F,) arrays; returns ``solve(rhs)`` for a
+    list of k (F,) arrays.  Explicit Cholesky factorisation with forward and back
+    substitution: backward stable without pivoting, which matters when the reserve
+    weight makes ``S`` ill-conditioned (an explicit inverse is not accurate enough).
+    """
+    if len(S) == 1:
+        inv = 1.0 / S[0][0]
+        return lambda rhs: [rhs[0] * inv]
+    l00 = np.sqrt(S[0][0])
+    i00 = 1.0 / l00
+    l10, l20 = S[1][0] * i00, S[2][0] * i00
+    l11 = np.sqrt(np.maximum(S[1][1] - l10 * l10, 1e-300))
+    i11 = 1.0 / l11
+    l21 = (S[2][1] - l20 * l10) * i11
+    i22 = 1.0 / np.sqrt(np.maximum(S[2][2] - l20 * l20 - l21 * l21, 1e-300))
+
+    def solve(rhs):
+        y0 = rhs[0] * i00
+        y1 = (rhs[1] - l10 * y0) * i11
+        z2 = (rhs[2] - l20 * y0 - l21 * y1) * i22 * i22
+        z1 = (y1 - l21 * z2) * i11
+        z0 = (y0 - l10 * z1 - l20 * z2) * i00
+        return [z0, z1, z2]
+
+    return solve
+
+
+def _schur(BD, Bk, diag_add):
+    """``S[i][j] = sum_n BD[i] Bk[j]`` plus ``diag_add`` on the diagonal (lists of (F,) arrays)."""
+    k = len(Bk)
+    S = [[None] * k for _ in range(k)]
+    for i in range(k):
+        for j in range(i, k):
+            S[i][j] = S[j][i] = (BD[i] * Bk[j]).sum(0)
+    floor = 1e-13 * np.max(np.abs([S[i][i] for i in range(k)]), axis=0) + diag_add
+    for i in range(k):
+        S[i][i] = S[i][i] + floor
+    return S
+
+
+def _dot_lines(Bk, lam):
+    """``sum_k Bk[k] lam[k]``: (n, F) from k arrays (n, F) and k arrays (F,)."""
+    out = Bk[0] * lam[0]
+    for Bj, lj in zip(Bk[1:], lam[1:]):
+        out = out + Bj * lj
+    return out
+
+
+def _dual_forces(s, u, p):
+    """Closed-form scaled forces ``x(s) = clip((s/p)^(1/(p-1)), 0, u)`` and ``dx/ds``, (n, F)."""
+    q = np.maximum(s, 0.0) / p
+    at_cap = q >= u ** (p - 1.0)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        x = np.where(at_cap, u, q ** (1.0 / (p - 1.0)))
+        dx = np.where(at_cap | (s <= 0.0), 0.0, x / ((p - 1.0) * s))
+    return x, dx
+
+
+def _lines_first(B, b, u):
+    """Lines-first layout: k arrays (n, F) of B, k arrays (F,) of b, and u as (n, F)."""
+    k = B.shape[2]
+    return ([np.ascontiguousarray(B[:, :, j].T) for j in range(k)],
+            [np.ascontiguousarray(b[:, j]) for j in range(k)], np.ascontiguousarray(u.T))
+
+
+def _dual_newton(B, b, u, p, inv2w, tol, max_iter, lam0=None):
+    """Maximise the concave dual by a damped semismooth Newton method (p > 1), all frames at once.
+
+    For multipliers ``lam`` the forces are ``x(B . lam)`` in closed form (bounds and
+    complementarity hold exactly) and the dual gradient is the primal residual
+    ``b - B^T x - inv2w lam``.  Fast when the active set settles quickly (feasible
+    frames); frames that have not converged after ``max_iter`` steps are left to the
+    interior-point method.  With ``inv2w = 0`` and a start ``lam0`` from the
+    interior point it polishes feasible frames to the hard-constrained optimum (no
+    reserve).
+    """
+    F, n, k = B.shape
+    Bk, bk, ut = _lines_first(B, b, u)
+    S0 = _schur([0.5 * Bj for Bj in Bk], Bk, inv2w + 1e-300)
+    # Levenberg-Marquardt floor: keeps steps finite while too few lines are active
+    damping = DUAL_DAMPING * sum(S0[i][i] for i in range(k)) / k
+    lam = np.array(_cholesky_solver(S0)(bk)) if lam0 is None else np.array(lam0.T, dtype=float)
+
+    def evaluate(lam):
+        s = _dot_lines(Bk, lam)
+        x, dx = _dual_forces(s, ut, p)
+        grad = np.array([bj - (Bj * x).sum(0) for bj, Bj in zip(bk, Bk)]) - inv2w * lam
+        val = sum(bj * lj for bj, lj in zip(bk, lam)) - 0.5 * inv2w * (lam * lam).sum(0) \
+            + (x ** p - s * x).sum(0)
+        return val, grad, x, dx
+
+    val, grad, x, dx = evaluate(lam)
+    iters = np.zeros(F, dtype=int)
+    conv = np.abs(grad).max(0) <= tol
+    hard = np.zeros(F, dtype=bool)              # line search failed: left to the interior point
+    for _ in range(max_iter):
+        done = conv | hard
+        if done.all():
+            break
+        H = _schur([Bj * dx for Bj in Bk], Bk, inv2w + damping)      # minus the dual Hessian
+        step = np.array(_cholesky_solver(H)(list(grad)))
+        slope = (grad * step).sum(0)
+        t = np.ones(F)
+        accepted = done.copy()
+        for _ls in range(4):
+            trial = lam + t * step
+            v, g, xt, dxt = evaluate(trial)
+            ok = ~accepted & ((v >= val + 1e-4 * t * slope - 1e-14 * (np.abs(val) + 1.0))
+                              | (np.abs(g).max(0) <= tol))
+            if ok.any():
+                lam[:, ok] = trial[:, ok]
+                val[ok], grad[:, ok], x[:, ok], dx[:, ok] = v[ok], g[:, ok], xt[:, ok], dxt[:, ok]
+                accepted |= ok
+            if accepted.all():
+                break
+            t = np.where(accepted, t, 0.5 * t)
+        iters += ~done
+        hard |= ~accepted
+        conv = np.abs(grad).max(0) <= tol
+    return x.T, lam.T.copy(), iters, conv
+
+
+def _bound_multipliers(x, s, u, p):
+    """Multipliers of the bounds from the stationarity ``dcost/dx - s - z_l + z_u = 0``."""
+    dcost, _ = _cost_derivatives(np.maximum(x, 1e-300), p)
+    r = dcost - s
+    return np.maximum(r, 0.0) * (x <= 1e-12 * np.maximum(u, 1.0)), \
+        np.maximum(-r, 0.0) * (x >= u * (1 - 1e-12))
+
+
+def _interior_point(B, b, u, p, inv2w, tol, max_iter):
+    """Primal-dual interior point (Mehrotra predictor-corrector), vectorised over frames.
+
+    Solves ``min sum x^p + |lambda|^2 inv2w / 2`` with ``B^T x + inv2w lambda = b``,
+    ``0 <= x <= u`` (the reserve ``tau = inv2w lambda`` is eliminated).  Each Newton
+    step reduces to one k x k system per frame (Schur complement of the diagonal
+    cost Hessian), solved by an explicit Cholesky factorisation.  The two bounds
+    are handled as a stacked pair: ``v = (x, u - x)`` with multipliers
+    ``z = (z_lower, z_upper)``; the slack ``u - x`` is its own variable so that
+    forces at capacity do not suffer cancellation.  Lines with zero capacity are
+    held at zero.  All frames step together (a converged frame takes zero steps);
+    arrays are laid out lines-first, (n, F), so that reductions over lines are fast.
+    """
+    F, n, k = B.shape
+    Bk, bk, ut = _lines_first(B, b, u)
+    live = ut > 0.0
+    Bk = [np.where(live, Bj, 0.0) for Bj in Bk]
+    ut = np.where(live, ut, 1.0)                              # dummy box for dead lines
+    v = np.stack([START_FRACTION * ut, (1.0 - START_FRACTION) * ut])   # (2, n, F): x, u - x
+    z = np.ones((2, n, F))
+    lam = [np.zeros(F) for _ in range(k)]
+    iters = np.zeros(F, dtype=int)
+    tol_p, tol_d, tol_mu = tol
+    inv_two_n = 0.5 / n
+    conv = np.zeros(F, dtype=bool)
+    for _ in range(max_iter):
+        x = v[0]
+        d1, d2 = _cost_derivatives(x, p)
+        r_d = d1 - _dot_lines(Bk, lam) - z[0] + z[1]
+        r_p = [bj - (Bj * x).sum(0) - inv2w * lj for bj, Bj, lj in zip(bk, Bk, lam)]
+        mu = (v * z).sum((0, 1)) * inv_two_n
+        scale_d = 1.0 + z.max((0, 1))
+        conv = ((np.abs(r_d).max(0) <= tol_d * scale_d) & (mu <= tol_mu * scale_d)
+                & (np.max(np.abs(r_p), axis=0) <= tol_p))
+        if conv.all():
+            break
+        zv = z / v
+        Dinv = 1.0 / (d2 + zv[0] + zv[1])
+        BD = [Bj * Dinv for Bj in Bk]
+        solve = _cholesky_solver(_schur(BD, Bk, inv2w))
+
+        def direction(target):
+            w = target / v - z                                # (2, n, F)
+            g = w[0] - w[1] - r_d
+            dlam = solve([rp - (BDj * g).sum(0) for rp, BDj in zip(r_p, BD)])
+            dx = (g + _dot_lines(Bk, dlam)) * Dinv
+            dv = np.stack([dx, -dx])
+            return dv, dlam, w - zv * dv
+
+        def max_step(dv, dz, frac):
+            # largest step keeping v = (x, u - x) and z positive
+            shrink = -np.minimum((dv / v).min((0, 1)), (dz / z).min((0, 1)))
+            return np.minimum(1.0, frac / np.maximum(shrink, 1e-300))
+
+        dv, dlam, dz = direction(0.0)                                 # predictor (affine)
+        alpha = max_step(dv, dz, 1.0)
+        mu_aff = ((v + alpha * dv) * (z + alpha * dz)).sum((0, 1)) * inv_two_n
+        sigma_mu = np.clip(mu_aff / np.maximum(mu, 1e-300), 0.0, 1.0) ** 3 * mu
+        dv, dlam, dz = direction(sigma_mu - dv * dz)                 # corrector
+        alpha = np.where(conv, 0.0, max_step(dv, dz, 0.995))
+        v = v + alpha * dv
+        z = z + alpha * dz
+        lam = [lj + alpha * dl for lj, dl in zip(lam, dlam)]
+        iters += ~conv
+    x = np.where(live, v[0], 0.0).T
+    return x, np.stack(lam, axis=1), iters, conv
+
+
+def _linprog_frames(B, b, u, w):
+    """p = 1: one HiGHS LP per frame; the reserve is split tau = t+ - t- with price w per N m."""
+    from scipy.optimize import linprog
+
+    F, n, k = B.shape
+    x = np.zeros((F, n))
+    lam = np.zeros((F, k))
+    tau = np.zeros((F, k))
+    zl = np.zeros((F, n))
+    zu = np.zeros((F, n))
+    conv = np.zeros(F, dtype=bool)
+    c = np.concatenate([np.ones(n), np.full(2 * k, w)])
+    for f in range(F):
+        A_eq = np.hstack([B[f].T, np.eye(k), -np.eye(k)])
+        bounds = [(0.0, ui) for ui in u[f]] + [(0.0, None)] * (2 * k)
+        res = linprog(c, A_eq=A_eq, b_eq=b[f], bounds=bounds, method="highs")
+        if res.status == 0:
+            x[f] = np.clip(res.x[:n], 0.0, u[f])
+            tau[f] = res.x[n:n + k] - res.x[n + k:]
+            lam[f] = res.eqlin.marginals
+            zl[f] = res.lower.marginals[:n]
+            zu[f] = -res.upper.marginals[:n]
+            conv[f] = True
+    return x, lam, tau, zl, zu, np.ones(F, dtype=int), conv
+
+
+def static_optimisation(arms, required_moment, capacity, pcsa, *, known_forces=None,
+                        cost_exponent=3.0, enforce="all", axis=None, reserve_weight=1.0e6,
+                        reserve_tol_nm=1.0e-3, tol_nm=1.0e-10, newton_iter=None,
+                        max_iter=100, polish_iter=10) -> OptimisationResult:
+    """Active forces of all lines for all frames by the static optimisation of Eq. 8.1.
+
+    Parameters
+    ----------
+    arms : (F, n, 3) moment about the GH centre per newton of line tension (r x u, global), m.
+    required_moment : (F, 3) moment the muscles must produce (from ``dynamics.required_moment``), N m.
+    capacity : (F, n) upper bound of the active force, ``F_max F_L F_v``, N.
+    pcsa : (n,) physiological cross-sectional area of each line, m^2.
+    known_forces : (F, n) forces along the lines that are not optimised (passive + damping), N.
+    cost_exponent : p >= 1 of ``sum (F / PCSA)^p`` (3 in the thesis).
+    enforce : ``"all"`` three moment components, or ``"movement_axis"`` only along ``axis``.
+    axis : (3,) or (F, 3) movement axis (global) for ``enforce="movement_axis"``.
+    reserve_weight : w of the reserve penalty ``w sum (tau / 1 N m)^2`` (p = 1: price per N m);
+        the cost is in MPa^p, so w = 1e6 makes 1 mN m of reserve cost as much as 1 MPa of stress.
+    reserve_tol_nm : frames whose reserve is below this are re-solved with hard moment
+        equations (no reserve); a frame needs a reserve when ``|tau| > reserve_tol_nm`` after that.
+    tol_nm : a frame has converged when the enforced residual is below ``tol_nm (1 + |b|)`` N m.
+    newton_iter : steps of the dual Newton phase (default: 8 when n > 50, else 0).
+    max_iter : interior-point iterations; a frame that has not converged is flagged.
+
+    A single line that must hold 1 N m with a 0.02 m arm carries 50 N:
+
+    >>> import numpy as np
+    >>> arms = np.array([[[0.0, 0.0, 0.02]]])
+    >>> res = static_optimisation(arms, np.array([[0.0, 0.0, 1.0]]), np.array([[100.0]]),
+    ...                           np.array([1e-4]), enforce="movement_axis", axis=[0, 0, 1])
+    >>> round(float(res.active_n[0, 0]), 6), bool(res.needs_reserve[0])
+    (50.0, False)
+    """
+    arms, M, cap, pcsa, known, p, dirs = _validate(
+        arms, required_moment, capacity, pcsa, known_forces, cost_exponent, enforce, axis,
+        reserve_weight)
+    F, n, _ = arms.shape
+    scale = pcsa * SIGMA_0_PA                                  # N per unit of x
+    rhs3 = M - np.sum(arms * known[..., None], axis=1)         # (F, 3)
+    B = np.matmul(arms, dirs.transpose(0, 2, 1)) * scale[None, :, None]   # (F, n, k)
+    b = np.sum(rhs3[:, None, :] * dirs, axis=2)
+    u = cap / scale
+    w = float(reserve_weight)
+    inv2w = 0.5 / w
+    if p == 1.0:
+        x, lam, tau_k, zl, zu, iters, conv = _linprog_frames(B, b, u, w)
+    else:
+        tol_p = tol_nm * (1.0 + np.max(np.abs(b), axis=1, initial=0.0))
+        if newton_iter is None:
+            newton_iter = 8 if n > 50 else 0
+        x = np.zeros((F, n))
+        lam = np.zeros((F, B.shape[2]))
+        iters = np.zeros(F, dtype=int)
+        conv = np.zeros(F, dtype=bool)
+        if newton_iter > 0:
+            x, lam, iters, conv = _dual_newton(B, b, u, p, inv2w, tol_p, int(newton_iter))
+        rest = np.flatnonzero(~conv)
+        if rest.size:
+            xr, lr, itr, cr = _interior_point(B[rest], b[rest], u[rest], p, inv2w,
+                                              (tol_p[rest], 1e-10, 1e-13), int(max_iter))
+            x[rest], lam[rest], conv[rest] = xr, lr, cr
+            iters[rest] += itr
+        x = np.clip(x, 0.0, u)
+        tau_k = lam * inv2w
+        # polish: where the reserve is within tolerance, solve with the moment equations as hard
+        # constraints (no reserve at all) by Newton steps from the multipliers found above
+        small = np.flatnonzero(conv & (np.linalg.norm(np.einsum("fk,fki->fi", tau_k, dirs), axis=1)
+                                       <= reserve_tol_nm))
+        if small.size:
+            xp, lp, itp, cp = _dual_newton(B[small], b[small], u[small], p, 0.0, tol_p[small],
+                                           int(polish_iter), lam0=lam[small])
+            ok = small[cp]
+            x[ok], lam[ok], tau_k[ok] = xp[cp], lp[cp], 0.0
+            iters[small] += itp
+    s = np.sum(B * lam[:, None, :], axis=2)
+    if p != 1.0:
+        zl, zu = _bound_multipliers(x, s, u, p)
+    grad = b - np.sum(B * x[..., None], axis=1) - tau_k
+    active = x * scale
+    reserve = np.einsum("fk,fki->fi", tau_k, dirs)
+    residual = rhs3 - np.sum(arms * active[..., None], axis=1) - reserve
+    with np.errstate(divide="ignore", invalid="ignore"):
+        activation = np.where(cap > 0, active / np.where(cap > 0, cap, 1.0), 0.0)
+    # KKT of the scaled problem: r_i = dcost/dx_i - B_i . lambda; bound multipliers z >= 0
+    dcost, _ = _cost_derivatives(np.maximum(x, 1e-300), p)
+    r = dcost - s
+    norm = 1.0 + np.max(np.abs(s), axis=1, initial=0.0)[:, None]
+    proj = (r - zl + zu) / norm
+    compl = np.maximum(x * zl, (u - x) * zu) / norm
+    return OptimisationResult(
+        active_n=active, reserve_nm=reserve, activation=activation, residual_nm=residual,
+        needs_reserve=np.linalg.norm(reserve, axis=1) > reserve_tol_nm,
+        multipliers=np.einsum("fk,fki->fi", lam, dirs),
+        objective=np.sum(x ** p, axis=1), iterations=iters, converged=conv,
+        kkt_primal_nm=np.max(np.abs(grad), axis=1, initial=0.0),
+        kkt_stationarity=np.max(np.abs(proj), axis=1, initial=0.0),
+        kkt_complementarity=np.max(compl, axis=1, initial=0.0), enforced=dirs.copy())

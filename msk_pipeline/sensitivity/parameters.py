@@ -1,0 +1,371 @@
+"""Perturbing config-level inputs: every value a run config or subject file sets can be swept.
+
+A study input is a :class:`Variable`: a name, the concrete :class:`Target`
+values it moves (found by expanding the dotted patterns of the
+``sensitivity`` section) and how a sample value ``x`` moves them
+(``relative_pct``: ``baseline * (1 + x / 100)``; ``absolute``: ``x``).
+:class:`Perturbation` turns a sample vector into a perturbed, re-validated
+:class:`~msk_pipeline.config.load.Run`; :class:`ModelFunction` evaluates it and
+summarises the line forces (peak and mean over frames, per line and per part).
+
+Pattern syntax (see :mod:`msk_pipeline.config.sensitivity`)::
+
+    subject.muscles.*.parts.*.lines.*.insertion_mm.2   every insertion's z
+    subject.muscles.*.parts.AC.pcsa_cm2                the part with id AC
+    run.dynamics.cost_exponent
+
+>>> data = {"parts": [{"id": "AC", "x": [1.0, 2.0]}, {"id": "CL", "x": [3.0, 4.0]}]}
+>>> expand_pattern(data, "parts.*.x.1")
+[('parts', 0, 'x', 1), ('parts', 1, 'x', 1)]
+>>> expand_pattern(data, "parts.CL.x.0")
+[('parts', 1, 'x', 0)]
+>>> set_path(data, ('parts', 1, 'x', 0), 9.0)["parts"][1]["x"], data["parts"][1]["x"]
+([9.0, 4.0], [3.0, 4.0])
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from pydantic import ValidationError
+
+from msk_pipeline.config.load import Run, format_validation_error
+from msk_pipeline.config.run import RunConfig
+from msk_pipeline.config.subject import SubjectConfig
+from msk_pipeline.errors import ConfigError, MskError
+
+Key = str | int
+#: forces stored per evaluation, in this order along the first output axis
+FORCES = ("total", "active")
+#: summaries stored per evaluation, in this order along the second output axis
+SUMMARIES = ("peak", "mean")
+
+
+# -- paths into nested dicts / lists ----------------------------------------------------------
+def expand_pattern(data: Any, pattern: str) -> list[tuple[Key, ...]]:
+    """Concrete key paths in ``data`` matching a dotted ``pattern`` (``*``, list index or id/name)."""
+    out: list[tuple[Key, ...]] = []
+
+    def walk(node, keys: list[str], path: tuple[Key, ...]):
+        if not keys:
+            out.append(path)
+            return
+        key, rest = keys[0], keys[1:]
+        if isinstance(node, dict):
+            if key == "*":
+                for k in node:
+                    walk(node[k], rest, path + (k,))
+            elif key in node:
+                walk(node[key], rest, path + (key,))
+        elif isinstance(node, (list, tuple)):
+            if key == "*":
+                idx = range(len(node))
+            elif key.lstrip("-").isdigit():
+                i = int(key)
+                idx = [i] if 0 <= i < len(node) else []
+            else:
+                idx = [i for i, el in enumerate(node)
+                       if isinstance(el, dict) and key in (el.get("id"), el.get("name"))]
+            for i in idx:
+                walk(node[i], rest, path + (i,))
+
+    walk(data, pattern.split("."), ())
+    return out
+
+
+def get_path(data: Any, path: Sequence[Key]) -> Any:
+    for k in path:
+        data = data[k]
+    return data
+
+
+def set_path(data: Any, path: Sequence[Key], value: Any) -> Any:
+    """A copy of ``data`` with ``path`` set to ``value`` (copies only along the path)."""
+    if not path:
+        return value
+    k, rest = path[0], path[1:]
+    if isinstance(data, (list, tuple)):
+        new = list(data)
+    else:
+        new = dict(data)
+    new[k] = set_path(data[k], rest, value)
+    return new
+
+
+def dotted(root: str, path: Sequence[Key]) -> str:
+    return ".".join([root, *map(str, path)])
+
+
+# -- targets and variables --------------------------------------------------------------------
+@dataclass(frozen=True)
+class Target:
+    """One concrete value of the run config (``root='run'``) or subject (``root='subject'``)."""
+
+    root: str
+    path: tuple[Key, ...]
+    baseline: float            # the value in the base run (derived when the file leaves it empty)
+    derived: bool = False      # the file leaves it empty; the model derives it (mass, torus radius)
+    integer: bool = False
+
+    @property
+    def name(self) -> str:
+        return dotted(self.root, self.path)
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A study input: its targets move together by one sample value."""
+
+    name: str
+    targets: tuple[Target, ...]
+    mode: str = "relative_pct"          # or "absolute"
+
+    def values(self, x: float) -> list[float]:
+        """Target values for sample value ``x``."""
+        if self.mode == "absolute":
+            return [float(x)] * len(self.targets)
+        return [t.baseline * (1.0 + float(x) / 100.0) for t in self.targets]
+
+
+def _dumps(run: Run) -> dict[str, dict]:
+    return {"run": run.config.model_dump(), "subject": run.subject.model_dump()}
+
+
+def derived_values(run: Run, *, mass: bool = True, radii: bool = True) -> dict[str, float]:
+    """Values the model derives when the subject leaves them empty, by dotted target name.
+
+    ``subject.segment.mass_kg`` (mass of the nested cylinders, Eq. 5.33) and each
+    line's ``torus_radius_mm`` (Step II of Section 7.2, subjects given as tables);
+    ``mass`` / ``radii`` false skip what is not needed (building the model costs time).
+    """
+    from msk_pipeline.stages.model_build import model_from_tables, segment_of
+
+    subject = run.subject
+    out: dict[str, float] = {}
+    mass = mass and subject.segment.mass_kg is None
+    radii = radii and all(p.lines is not None for p in subject.parts) and any(
+        line.torus_radius_mm is None for p in subject.parts for line in p.lines)
+    model = model_from_tables(subject) if radii else None
+    if mass:
+        seg = model.segment if model is not None else segment_of(subject)[0]
+        out["subject.segment.mass_kg"] = float(seg.mass)
+    if radii:
+        radius_mm = dict(zip(model.line_ids, np.asarray(model.torus_radius) * 1e3))
+        for m_i, muscle in enumerate(subject.muscles):
+            for p_i, part in enumerate(muscle.parts):
+                for l_i, line in enumerate(part.lines):
+                    if line.torus_radius_mm is None:
+                        key = dotted("subject", ("muscles", m_i, "parts", p_i, "lines", l_i, "torus_radius_mm"))
+                        out[key] = float(radius_mm[line.id])
+    return out
+
+
+def resolve_targets(run: Run, patterns: Sequence[str], *, field: str,
+                    derived: dict[str, float] | None = None) -> tuple[Target, ...]:
+    """Expand target patterns against ``run``; a :class:`ConfigError` names the pattern that fails."""
+    dumps = _dumps(run)
+    if derived is None:
+        derived = derived_values(run)
+    found: dict[str, Target] = {}
+    for j, pattern in enumerate(patterns):
+        root, _, rest = pattern.partition(".")
+        where = f"{field}.targets.{j}"
+        paths = expand_pattern(dumps[root], rest)
+        hits = 0
+        for path in paths:
+            value = get_path(dumps[root], path)
+            name = dotted(root, path)
+            if value is None:
+                if name not in derived:
+                    continue
+                target = Target(root, path, derived[name], derived=True)
+            elif isinstance(value, bool) or not isinstance(value, (int, float)):
+                continue
+            else:
+                target = Target(root, path, float(value), integer=isinstance(value, int))
+            hits += 1
+            found.setdefault(name, target)
+        if hits == 0:
+            raise ConfigError(f"target {pattern!r} matches no numeric value of the "
+                              f"{'run config' if root == 'run' else 'subject'}", file=str(run.config_path),
+                              field=where)
+    return tuple(found[k] for k in sorted(found, key=lambda n: _sort_key(n)))
+
+
+def _sort_key(name: str):
+    return tuple((0, int(p), "") if p.isdigit() else (1, 0, p) for p in name.split("."))
+
+
+def _validate(model_type, data: dict, label: str, run: Run):
+    try:
+        return model_type.model_validate(data)
+    except ValidationError as exc:
+        fld, message = format_validation_error(exc, model_type)
+        path = run.config_path if label == "run" else run.subject_path
+        raise ConfigError(f"perturbed value is invalid: {message}", file=str(path), field=fld) from None
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """Map a sample vector (one value per variable) to a perturbed, validated run.
+
+    A relative change of a *derived* target (mass, Step-II torus radius) scales the
+    value derived from the otherwise perturbed inputs, so the radius still follows a
+    moved torus and the mass still follows resized cylinders.  A zero relative change
+    leaves the target as it is in the files.
+    """
+
+    base: Run
+    variables: tuple[Variable, ...]
+
+    @property
+    def names(self) -> list[str]:
+        return [v.name for v in self.variables]
+
+    def assignments(self, x: Sequence[float]) -> list[tuple[Target, float, float]]:
+        """(target, value, relative change %) for every target moved by ``x``."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (len(self.variables),):
+            raise MskError(f"expected {len(self.variables)} sample values, got shape {x.shape}")
+        out = []
+        for var, xi in zip(self.variables, x):
+            if var.mode == "relative_pct" and xi == 0.0:
+                continue
+            for t, v in zip(var.targets, var.values(xi)):
+                out.append((t, v, float(xi) if var.mode == "relative_pct" else np.nan))
+        return out
+
+    def __call__(self, x: Sequence[float]) -> Run:
+        todo = self.assignments(x)
+        if not todo:
+            return self.base
+        dumps = _dumps(self.base)
+        later = []
+        for t, value, pct in todo:
+            if t.derived and not np.isnan(pct):
+                later.append((t, pct))
+                continue
+            dumps[t.root] = set_path(dumps[t.root], t.path, _typed(t, value))
+        run = self._validated(dumps)
+        if later:
+            now = derived_values(run, mass=any("mass_kg" in t.path for t, _ in later),
+                                 radii=any("torus_radius_mm" in t.path for t, _ in later))
+            dumps = _dumps(run)
+            for t, pct in later:
+                value = now.get(t.name, t.baseline) * (1.0 + pct / 100.0)
+                dumps[t.root] = set_path(dumps[t.root], t.path, _typed(t, value))
+            run = self._validated(dumps)
+        return run
+
+    def _validated(self, dumps: dict) -> Run:
+        config = _validate(RunConfig, dumps["run"], "run", self.base)
+        subject = _validate(SubjectConfig, dumps["subject"], "subject", self.base)
+        return self.base.with_config(config, subject)
+
+
+def _typed(t: Target, value: float):
+    return int(round(value)) if t.integer else float(value)
+
+
+def with_movement(run: Run, kind: str | None) -> Run:
+    """The run with ``movement.kind`` replaced (``None``: unchanged)."""
+    if kind is None or kind == run.config.movement.kind:
+        return run
+    return run.with_config(run.config.set_params(**{"movement.kind": kind, "movement.plane_deg": None}))
+
+
+# -- the function a study evaluates ----------------------------------------------------------
+def force_summaries(forces: np.ndarray, part_index: np.ndarray, n_parts: int) -> np.ndarray:
+    """Peak and mean over frames of each line's force and each part's total force.
+
+    ``forces`` is (F, n) in N; returns (2, n + n_parts): row 0 the peak, row 1 the mean.
+
+    >>> f = np.array([[1.0, 2.0, 0.0], [3.0, 0.0, 1.0]])
+    >>> force_summaries(f, np.array([0, 0, 1]), 2).tolist()
+    [[3.0, 2.0, 1.0, 3.0, 1.0], [2.0, 1.0, 0.5, 3.0, 0.5]]
+    """
+    f = np.asarray(forces, dtype=float)
+    onehot = np.zeros((f.shape[1], n_parts))
+    onehot[np.arange(f.shape[1]), part_index] = 1.0
+    parts = f @ onehot
+    both = np.concatenate([f, parts], axis=1)
+    return np.stack([both.max(axis=0), both.mean(axis=0)])
+
+
+def forces_of(result, kind: str = "total") -> np.ndarray:
+    """Line forces (F, n) in N of a simulation result.
+
+    ``total``: ``result.forces.total_n`` (or ``result.forces`` when it is an array);
+    ``active``: ``result.forces.active_n`` (or ``result.active``).
+    """
+    f = getattr(result, "forces")
+    if kind == "total":
+        return np.asarray(getattr(f, "total_n", f), dtype=float)
+    if hasattr(f, "active_n"):
+        return np.asarray(f.active_n, dtype=float)
+    if hasattr(result, "active"):
+        return np.asarray(result.active, dtype=float)
+    raise MskError("the evaluation result has no active forces (.forces.active_n or .active)")
+
+
+def default_evaluator(run: Run):
+    """The project's evaluation: build the model of ``run`` and simulate its movement."""
+    from msk_pipeline.stages.simulate import simulate_in_memory
+
+    return simulate_in_memory(run)
+
+
+def line_layout(run: Run) -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]:
+    """(line ids, part ids, part index of each line) of a subject given as tables."""
+    parts = run.subject.parts
+    if not all(p.lines is not None for p in parts):
+        from msk_pipeline.stages.model_build import build_model
+
+        model = build_model(run)
+        return tuple(model.line_ids), tuple(model.part_ids), np.asarray(model.part_index, dtype=int)
+    ids, idx = [], []
+    for i, p in enumerate(parts):
+        for line in p.lines:
+            ids.append(line.id)
+            idx.append(i)
+    return tuple(ids), tuple(p.id for p in parts), np.asarray(idx, dtype=int)
+
+
+@dataclass(frozen=True)
+class ModelFunction:
+    """``x -> (2, 2, n_lines + n_parts)`` force summaries of the perturbed model (picklable).
+
+    Axis 0: total and active force (:data:`FORCES`); axis 1: peak and mean over the
+    frames (:data:`SUMMARIES`); axis 2: lines, then parts (sum of the part's lines).
+    """
+
+    perturbation: Perturbation
+    line_ids: tuple[str, ...]
+    part_ids: tuple[str, ...]
+    part_index: np.ndarray
+    evaluator: Callable[[Run], Any] = field(default=default_evaluator)
+
+    @property
+    def output_names(self) -> list[str]:
+        return list(self.line_ids) + list(self.part_ids)
+
+    @property
+    def output_shape(self) -> tuple[int, int, int]:
+        return (len(FORCES), len(SUMMARIES), len(self.line_ids) + len(self.part_ids))
+
+    def __call__(self, x: Sequence[float]) -> np.ndarray:
+        run = self.perturbation(x)
+        result = self.evaluator(run)
+        ids = tuple(getattr(result, "line_ids", self.line_ids))
+        out = []
+        for kind in FORCES:
+            f = forces_of(result, kind)
+            if ids != self.line_ids or f.ndim != 2 or f.shape[1] != len(self.line_ids):
+                raise MskError(f"evaluation returned lines {ids} / {kind} forces {f.shape}, expected "
+                               f"{len(self.line_ids)} lines {self.line_ids}")
+            if not np.all(np.isfinite(f)):
+                raise MskError(f"evaluation returned non-finite {kind} forces")
+            out.append(force_summaries(f, self.part_index, len(self.part_ids)))
+        return np.stack(out)
