@@ -5,6 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 SYNTH  := data/raw/synthetic_shoulder/.complete
 RUNS   := abduction flexion
+THESIS := thesis_abduction thesis_flexion thesis_abduction_literal thesis_flexion_literal
 PYTEST_ARGS ?=
 
 .PHONY: all setup run test bench reproduce synth browser docs clean
@@ -26,7 +27,7 @@ synth: $(SYNTH)
 
 ## The main job: the pipeline on the bundled subject, both movements, with reports.
 run: $(STAMP) $(SYNTH)
-	for r in $(RUNS); do $(BIN)/msk run configs/$$r.yaml || exit 1; done
+	for r in $(RUNS) $(THESIS); do $(BIN)/msk run configs/$$r.yaml || exit 1; done
 	$(BIN)/python scripts/make_reproduction.py
 
 ## The test suite (what CI runs).
@@ -45,7 +46,7 @@ bench: $(STAMP) $(SYNTH)
 
 ## Regenerate every report and the reproduction document from scratch.
 reproduce: $(STAMP) $(SYNTH)
-	for r in $(RUNS) abduction_literal flexion_literal; do $(BIN)/msk run --force configs/$$r.yaml || exit 1; done
+	for r in $(RUNS) $(THESIS); do $(BIN)/msk run --force configs/$$r.yaml || exit 1; done
 	$(BIN)/python scripts/fit_origin_offset.py
 	$(BIN)/python scripts/make_reproduction.py
 

@@ -63,12 +63,11 @@ def model_from_tables(subject: SubjectConfig, *, origin_offset_mm=None) -> Shoul
                      np.array(radius), pcsa_cm2=pcsa,
                      gh_h=np.asarray(subject.frames.gh_center_humerus_mm) * MM,
                      top_h=None if subject.frames.humerus_top_mm is None
-                     else np.asarray(subject.frames.humerus_top_mm) * MM,
-                     ellipse=None)
+                     else np.asarray(subject.frames.humerus_top_mm) * MM)
 
 
 def _assemble(subject, ids, part_of_line, origin_g, insertion_h, torus_h, radius, *, pcsa_cm2, gh_h,
-              top_h, ellipse) -> ShoulderModel:
+              top_h) -> ShoulderModel:
     parts = subject.parts
     idx = np.asarray(part_of_line, dtype=int)
     n_per_part = np.bincount(idx, minlength=len(parts)).astype(float)
@@ -86,15 +85,14 @@ def _assemble(subject, ids, part_of_line, origin_g, insertion_h, torus_h, radius
     if np.any(radius <= 0):
         bad = [ids[i] for i in np.flatnonzero(radius <= 0)]
         raise ConfigError(f"torus radius is zero for {bad}: the origin lies in the torus plane")
-    if ellipse is None:
-        be = subject.bone_ellipse
-        if be.center_mm is not None:
-            centre = np.asarray(be.center_mm) * MM
-        elif top_h is not None:
-            centre = top_h[:2]              # Eq. 7.19: x, y of the humerus top point
-        else:
-            centre = gh_h[:2]
-        ellipse = BoneEllipse(center=centre, a=be.a_mm * MM, b=be.b_mm * MM)
+    be = subject.bone_ellipse
+    if be.center_mm is not None:
+        centre = np.asarray(be.center_mm) * MM
+    elif top_h is not None:
+        centre = top_h[:2]                  # Eq. 7.19: x, y of the humerus top point
+    else:
+        centre = gh_h[:2]
+    ellipse = BoneEllipse(center=centre, a=be.a_mm * MM, b=be.b_mm * MM)
     segment, _ = segment_of(subject)
     pcsa_line = np.array([pcsa_cm2[i] for i in idx]) * 1e-4 / n_per_part[idx]
     return ShoulderModel(
@@ -104,42 +102,56 @@ def _assemble(subject, ids, part_of_line, origin_g, insertion_h, torus_h, radius
         bone_ellipse=ellipse)
 
 
-def model_from_artefacts(run: Run) -> ShoulderModel:
-    """The model of a mesh subject, from attachments.csv, tori.csv, pcsa.csv, bone_ellipse.csv."""
+def tables_subject(run: Run) -> SubjectConfig:
+    """The run's subject with its lines as tables.
+
+    A subject given as tables is returned as it is; for a subject given as
+    meshes the tables come from the artefacts of the ``attachments`` and
+    ``tori`` stages (the thesis's Tables 8.1-8.4 of this subject), so that the
+    simulation and the sensitivity analysis treat both alike.
+    """
+    subject = run.subject
+    if all(p.lines is not None for p in subject.parts):
+        return subject
     folder = RunFolder(run.folder)
     att = folder.read_csv("attachments.csv", expect_stage="attachments")
     tori = folder.read_csv("tori.csv", expect_stage="tori")
     pcsa = folder.read_csv("pcsa.csv", expect_stage="attachments")
     ell = folder.read_csv("bone_ellipse.csv", expect_stage="tori")
     frames = folder.read_csv("frames.csv", expect_stage="attachments")
-    subject = run.subject
-    part_pos = {p.id: i for i, p in enumerate(subject.parts)}
-    merged = att.merge(tori, on=["line_id", "part"], how="inner", validate="one_to_one")
-    if len(merged) != len(att):
-        raise ArtefactError("attachments.csv and tori.csv do not name the same lines",
+    merged = att.merge(tori[["line_id", "x_mm", "y_mm", "z_mm", "radius_mm"]], on="line_id", how="left")
+    if merged["radius_mm"].isna().any():
+        raise ArtefactError("attachments.csv and tori.csv do not name the same lines; rerun `msk tori`",
                             file=str(run.folder / "tori.csv"))
-    unknown = sorted(set(merged["part"]) - set(part_pos))
+    known = {p.id for p in subject.parts}
+    unknown = sorted(set(merged["part"]) - known)
     if unknown:
         raise ArtefactError(f"parts {unknown} are not in the subject file", file=str(run.folder / "attachments.csv"))
-    merged = merged.assign(_p=merged["part"].map(part_pos)).sort_values(["_p", "line_id"], kind="stable")
-    xyz = ["x_mm", "y_mm", "z_mm"]
-    origin = merged[[f"origin_{a}" for a in "xyz"]].to_numpy(float) * MM
-    insertion = merged[[f"insertion_{a}" for a in "xyz"]].to_numpy(float) * MM
-    torus = merged[xyz].to_numpy(float) * MM
-    radius = merged["radius_mm"].to_numpy(float) * MM
-    pcsa_by_part = dict(zip(pcsa["part"], pcsa["pcsa_cm2"]))
-    pcsa_cm2 = [p.pcsa_cm2 if p.pcsa_cm2 is not None else pcsa_by_part.get(p.id) for p in subject.parts]
-    fr = dict(zip(frames["name"], frames[["x_mm", "y_mm", "z_mm"]].to_numpy(float) * MM))
+    point = dict(zip(frames["name"], frames[["x_mm", "y_mm", "z_mm"]].to_numpy(float).tolist()))
+    data = subject.model_dump()
+    data["meshes"] = None
+    data["origin_offset_mm"] = (0.0, 0.0, 0.0)
+    data["frames"] = {"gh_center_humerus_mm": point["gh_center_humerus"], "humerus_top_mm": point.get("humerus_top")}
     row = ell.iloc[0]
-    ellipse = BoneEllipse(center=np.array([row["center_x_mm"], row["center_y_mm"]]) * MM,
-                          a=float(row["a_mm"]) * MM, b=float(row["b_mm"]) * MM)
-    return _assemble(subject, list(merged["line_id"]), list(merged["_p"]), origin, insertion, torus, radius,
-                     pcsa_cm2=pcsa_cm2, gh_h=fr["gh_center_humerus"], top_h=fr.get("humerus_top"),
-                     ellipse=ellipse)
+    data["bone_ellipse"] = {"center_mm": (float(row["center_x_mm"]), float(row["center_y_mm"])),
+                            "a_mm": float(row["a_mm"]), "b_mm": float(row["b_mm"])}
+    pcsa_by_part = dict(zip(pcsa["part"], pcsa["pcsa_cm2"]))
+    for muscle in data["muscles"]:
+        for part in muscle["parts"]:
+            rows = merged[merged["part"] == part["id"]]
+            if rows.empty:
+                raise ArtefactError(f"part {part['id']} has zero lines in attachments.csv",
+                                    file=str(run.folder / "attachments.csv"))
+            if part["pcsa_cm2"] is None:
+                part["pcsa_cm2"] = float(pcsa_by_part[part["id"]])
+            part["lines"] = [{"id": r.line_id,
+                              "origin_mm": (r.origin_x_mm, r.origin_y_mm, r.origin_z_mm),
+                              "insertion_mm": (r.insertion_x_mm, r.insertion_y_mm, r.insertion_z_mm),
+                              "torus_mm": (r.x_mm, r.y_mm, r.z_mm), "torus_radius_mm": r.radius_mm}
+                             for r in rows.itertuples()]
+    return SubjectConfig.model_validate(data)
 
 
 def build_model(run: Run) -> ShoulderModel:
-    """The model of a run: from tables when the subject has them, else from the mesh stages."""
-    if all(p.lines is not None for p in run.subject.parts):
-        return model_from_tables(run.subject)
-    return model_from_artefacts(run)
+    """The model of a run: from its subject's tables, or from the mesh stages' artefacts."""
+    return model_from_tables(tables_subject(run))

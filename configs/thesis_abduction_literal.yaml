@@ -1,5 +1,5 @@
 # Humeral abduction 0-90 deg on the thesis subject, literal reading of Table 8.2 (Chapter 8), torus-obstacle paths with bulging.
-name: abduction_literal
+name: thesis_abduction_literal
 subject: subjects/thesis_deltoid_literal.yaml
 movement: {kind: abduction, start_deg: 0, stop_deg: 90, step_deg: 1, duration_s: 2.0, profile: minimum_jerk}
 paths: {model: torus, bulging: true, bone_correction: true}
