@@ -31,15 +31,16 @@ def test_lengths_are_continuous_at_tenth_degree_steps(thesis_model, path_model, 
 @pytest.mark.parametrize("path_model", ["straight", "via_point", "torus"])
 @pytest.mark.parametrize("kind", ["abduction", "flexion"])
 def test_virtual_work_without_bulging(thesis_model, path_model, kind):
+    """With fixed obstacles (no bulging, rest radius) -dL/dtheta equals the line-of-action moment."""
     k = movement_kinematics(kind, stop_deg=90, step_deg=1)
-    r = compute_paths(thesis_model, k.rotation, path_model=path_model, bulging=False)
-    fd = perturbation_moment_arm(lambda rot: compute_paths(thesis_model, rot, path_model=path_model,
-                                                           bulging=False).lengths, k, step_deg=1e-4)
+    opts = dict(path_model=path_model, bulging=False, torus_radius="rest")
+    r = compute_paths(thesis_model, k.rotation, **opts)
+    fd = perturbation_moment_arm(lambda rot: compute_paths(thesis_model, rot, **opts).lengths, k, step_deg=1e-4)
     geom = geometric_moment_arm(r.arms, k.axis)
     regular = (r.flags & FLAG_INSIDE) == 0
     # the shortest-path branch switches where an attachment crosses the torus plane (a kink)
-    up = compute_paths(thesis_model, k.at_angles(k.angles_deg + 0.5), path_model=path_model, bulging=False)
-    down = compute_paths(thesis_model, k.at_angles(k.angles_deg - 0.5), path_model=path_model, bulging=False)
+    up = compute_paths(thesis_model, k.at_angles(k.angles_deg + 0.5), **opts)
+    down = compute_paths(thesis_model, k.at_angles(k.angles_deg - 0.5), **opts)
     smooth = regular & ((up.flags | down.flags) & FLAG_INSIDE == 0)
     kink = np.abs(geometric_moment_arm(up.arms, k.axis) + geometric_moment_arm(down.arms, k.axis) - 2 * geom)
     smooth &= kink < 1e-3
@@ -107,3 +108,26 @@ def test_bulging_moves_tori_outwards_when_the_line_shortens(thesis_model):
     d = np.linalg.norm((r.tori_h - mids)[..., :2], axis=-1)
     assert np.allclose(d / d0, r.k_bulge)          # Eqs. 7.15-7.17: radial scaling by K
     assert np.allclose(r.tori_h[..., 2], thesis_model.torus_h[:, 2])
+
+
+@pytest.mark.parametrize("path_model", ["straight", "via_point", "torus"])
+def test_virtual_work_moments_project_to_the_perturbation_moment_arm(thesis_model, path_model):
+    """The 3-D moments used by the dynamics agree with -dL/dtheta about any movement axis."""
+    from msk_pipeline.core.moment_arms import virtual_work_moments
+
+    for kind in ("abduction", "flexion", "extension"):
+        k = movement_kinematics(kind, stop_deg=60, step_deg=3)
+        fn = lambda rot: compute_paths(thesis_model, rot, path_model=path_model, with_points=False).lengths  # noqa: E731
+        moments = virtual_work_moments(fn, k.rotation)
+        fd = perturbation_moment_arm(fn, k, step_deg=1e-4)
+        assert np.abs(moments @ k.axis - fd).max() < 1e-6
+
+
+def test_current_radius_keeps_attachments_outside_their_sphere(thesis_model):
+    """Step II at every pose: the origin never falls inside its wrapping sphere."""
+    for kind in ("abduction", "flexion", "extension"):
+        k = movement_kinematics(kind, stop_deg=90 if kind != "extension" else 45, step_deg=1)
+        r = compute_paths(thesis_model, k.rotation, torus_radius="current")
+        assert not (r.flags & FLAG_INSIDE).any()
+        rest = compute_paths(thesis_model, k.rotation, torus_radius="rest")
+        assert (rest.flags & FLAG_INSIDE).any()       # the rest radius does dive inside

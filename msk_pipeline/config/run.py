@@ -53,6 +53,8 @@ class PathConfig(Model):
     model: PathModel = "torus"
     bulging: bool = True
     bone_correction: bool = True
+    torus_radius: Literal["current", "rest"] = Field(
+        default="current", description="Step II of Section 7.2 at every pose (current) or at rest only")
     arc_points: int = Field(default=16, ge=2, le=1000, description="points per arc in paths.npz")
 
 
@@ -63,6 +65,10 @@ class DynamicsConfig(Model):
     reserve_weight: float = Field(default=1.0e6, gt=0,
                                   description="penalty on reserve torques, relative to the muscle cost")
     include_passive: bool = True
+    line_moments: Literal["virtual_work", "line_of_action"] = Field(
+        default="virtual_work",
+        description="moment of a line about the GH centre per newton: -dL/dphi over three rotations "
+                    "(virtual work, default) or r x u of the line of action")
     passive_slack: Literal["rest_length", "table"] = Field(
         default="rest_length",
         description="length below which the passive element is slack: each line's own length at the "

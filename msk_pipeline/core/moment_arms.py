@@ -59,3 +59,22 @@ def perturbation_moment_arm(length_fn, kin: Kinematics, step_deg: float = 0.05) 
 def geometric_moment_arm(arms: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """Moment about the movement axis per newton of tension, (F, n) m."""
     return np.asarray(arms) @ np.asarray(axis)
+
+
+def virtual_work_moments(length_fn, rotation: np.ndarray, step_rad: float = 1e-6) -> np.ndarray:
+    """Moment about the GH centre per newton of tension, ``-dL/dphi``, (F, n, 3) global.
+
+    ``phi`` is a small rotation vector of the humerus about global axes; central
+    differences over the three axes, all perturbed poses in one call of
+    ``length_fn(rotation (6F, 3, 3)) -> (6F, n)``.  By virtual work this is the
+    moment a frictionless band of unit tension exerts on the humerus, whatever
+    the path model (it equals ``r x u`` for a shortest path over fixed obstacles).
+    """
+    from msk_pipeline.core.kinematics import axis_angle_matrix
+
+    rotation = np.asarray(rotation, dtype=float)
+    n_f = rotation.shape[0]
+    perturbed = [axis_angle_matrix(axis, sign * step_rad) @ rotation
+                 for axis in np.eye(3) for sign in (1.0, -1.0)]
+    lengths = length_fn(np.concatenate(perturbed)).reshape(6, n_f, -1)
+    return -np.stack([(lengths[2 * k] - lengths[2 * k + 1]) / (2 * step_rad) for k in range(3)], axis=-1)

@@ -75,11 +75,15 @@ def rest_lengths(model: ShoulderModel, path_model: str = "torus") -> np.ndarray:
 
 def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str = "torus",
                   bulging: bool = True, bone_correction_on: bool = True, arc_points: int = 8,
-                  obstacles=None, with_points: bool = True) -> PathResult:
+                  obstacles=None, with_points: bool = True, torus_radius: str = "current") -> PathResult:
     """Paths for humerus orientations ``rotation`` (F, 3, 3).
 
     ``with_points=False`` skips the polylines (``points`` is then empty), which
     the hot paths (moment-arm perturbations, sensitivity) do not need.
+    ``torus_radius="current"`` takes Step II of Section 7.2 at every frame (the
+    origin's distance from the torus plane in the current pose), ``"rest"``
+    keeps the radius of the rest pose (``model.torus_radius``); see
+    docs/interpretation.md.
 
     >>> from msk_pipeline.core.model import A_REST
     >>> import numpy as np
@@ -113,10 +117,16 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
         tori = np.array(c)
     elif path_model == "torus":
         centres = np.broadcast_to(model.torus_h, origin_h.shape)
+        if torus_radius == "current":
+            radius = np.abs(origin_h[..., 2] - model.torus_h[:, 2])
+        elif torus_radius == "rest":
+            radius = np.broadcast_to(model.torus_radius, origin_h.shape[:2])
+        else:
+            raise ValueError(f"torus_radius must be 'current' or 'rest', not {torus_radius!r}")
         if bulging:
             rest_h = (model.origin_g @ A_REST + model.gh_h)[None]
             l_all = _torus_lengths(np.concatenate([rest_h, origin_h]), model.insertion_h, model.torus_h,
-                                   model.torus_radius)             # rest frame first: L_orig, then L
+                                   np.concatenate([model.torus_radius[None], radius]))   # L_orig, then L
             k_bulge = l_all[0] / l_all[1:]
             n_parts = len(model.part_ids)
             centres = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts)
@@ -124,7 +134,7 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
                 mids = part_midpoints(model.torus_h, model.part_index, n_parts)
                 centres, moved = bone_correction(centres, model.part_index, mids, model.bone_ellipse)
                 flags |= moved * FLAG_BONE_SHIFT
-        side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, centres, model.torus_radius)
+        side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, centres, radius)
         flags |= side_o.flags | side_i.flags
         point_h = side_o.tangent_point + centres
         dir_h = side_o.direction

@@ -16,6 +16,7 @@ import pandas as pd
 from msk_pipeline.config.load import Run
 from msk_pipeline.core.kinematics import Kinematics, movement_kinematics
 from msk_pipeline.core.model import A_REST, ShoulderModel
+from msk_pipeline.core.moment_arms import virtual_work_moments
 from msk_pipeline.core.paths import PathResult, compute_paths
 from msk_pipeline.core.torus import FLAG_INSIDE, FLAG_ON_AXIS
 from msk_pipeline.errors import Diagnostics
@@ -47,7 +48,7 @@ def paths_of(run: Run, model: ShoulderModel, rotation: np.ndarray, *, path_model
         obstacles = default_obstacles(model)
     return compute_paths(model, rotation, path_model=chosen, bulging=p.bulging,
                          bone_correction_on=p.bone_correction, arc_points=p.arc_points, obstacles=obstacles,
-                         with_points=with_points)
+                         with_points=with_points, torus_radius=p.torus_radius)
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,12 @@ def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: Pat
     if d.passive_slack == "rest_length":
         slack = paths_of(run, model, A_REST[None], with_points=False).lengths[0]   # same path model
         model = model.replace(hill=dataclasses.replace(model.hill, l_ofib=slack))
-    return muscle_forces(model, kin.time_s, kin.rotation, kin.omega, kin.alpha, paths.lengths, paths.arms,
+    if d.line_moments == "virtual_work":
+        arms = virtual_work_moments(lambda rot: paths_of(run, model, rot, path_model=paths.model,
+                                                         with_points=False).lengths, kin.rotation)
+    else:
+        arms = paths.arms
+    return muscle_forces(model, kin.time_s, kin.rotation, kin.omega, kin.alpha, paths.lengths, arms,
                          gravity_m_s2=d.gravity_m_s2, cost_exponent=d.cost_exponent, enforce=d.enforce,
                          axis=kin.axis, reserve_weight=d.reserve_weight, include_passive=d.include_passive)
 
