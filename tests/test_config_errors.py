@@ -237,17 +237,22 @@ def test_stage_errors_without_a_file_name_the_subject(tmp_path):
 HAS_CLEAN_MESH = importlib.util.find_spec("msk_pipeline.stages.clean_mesh") is not None
 
 GOOD_OBJ = "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n"
+PLY_OUT_OF_RANGE = (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                    b"property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                    b"0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n")
 BAD_MESHES = {
     "missing": (None, "humerus.stl", ["file not found"]),
     "directory": ("<dir>", "humerus.stl", ["is not a file"]),
     "empty": (b"", "humerus.stl", ["file is empty (0 bytes)"]),
-    "not a mesh": (b"this is not an STL file at all\n" * 3, "humerus.stl", ["mesh:"]),
+    "not a mesh": (b"this is not an STL file at all\n" * 3, "humerus.stl", ["mesh: file holds no triangle mesh"]),
     "garbage bytes": (bytes(range(256)) * 4, "humerus.obj", ["mesh:"]),
     "nan vertices": (GOOD_OBJ.replace("v 10 0 0", "v nan 0 0").encode(), "humerus.obj",
                      ["NaN or infinite", "expected finite coordinates"]),
     "inf vertices": (GOOD_OBJ.replace("v 0 10 0", "v 0 inf 0").encode(), "humerus.obj", ["NaN or infinite"]),
-    "no faces": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "humerus.obj", ["mesh:"]),
-    "faces out of range": ((GOOD_OBJ + "f 1 2 9\n").encode(), "humerus.obj", ["mesh:"]),
+    "no faces": (b"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "humerus.obj", ["mesh:", "no faces"]),
+    "faces out of range (OBJ)": ((GOOD_OBJ + "f 1 2 9\n").encode(), "humerus.obj", ["mesh:", "out of"]),
+    "faces out of range (PLY)": (PLY_OUT_OF_RANGE, "humerus.ply",
+                                 ["mesh: face 0 indexes vertex 7, but the mesh has 3 vertices (0..2)"]),
     "unsupported type": (b"solid x\n", "humerus.txt", ["file type 'txt' is not supported"]),
 }
 

@@ -147,3 +147,22 @@ def test_two_jobs_run_in_other_processes():
     res = run_samples(_pid, np.zeros((6, 1)), output_shape=(1,), jobs=2, chunk_size=1, progress=False)
     pids = set(res.y[:, 0].astype(int))
     assert os.getpid() not in pids and 1 <= len(pids) <= 2
+
+
+def _zeros(x):
+    return np.zeros((2, 2, 15))
+
+
+def test_parent_memory_stays_flat_as_samples_grow(tmp_path):
+    import tracemalloc
+
+    peaks = {}
+    for n in (2000, 20000):
+        tracemalloc.start()
+        res = run_samples(_zeros, np.zeros((n, 1)), output_shape=(2, 2, 15), store=tmp_path / f"s{n}",
+                          jobs=1, chunk_size=500, progress=False)
+        peaks[n] = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        assert res.y.shape == (n, 2, 2, 15) and float(np.abs(res.y).max()) == 0.0
+    # the outputs of 20000 samples take 9.6 MB; the parent's peak does not grow with them
+    assert peaks[20000] < 3e6 and peaks[20000] < 3 * peaks[2000] + 1e6

@@ -60,7 +60,7 @@ def test_rerun_resumes_everything_and_gives_the_same_bytes(tmp_path):
 def test_changed_inputs_invalidate_the_store(tmp_path):
     run = make_run(tmp_path)
     cfg = SensitivityConfig.model_validate({**ONLY_OAT, "oat": {"draws": 2}})
-    run_sensitivity(run, jobs=1, evaluator=toy_simulate, config=cfg, progress=False, plots=False)
+    run_sensitivity(run, jobs=1, evaluator=counting, config=cfg, progress=False, plots=False)
     CALLS.clear()
     heavier = run.with_config(run.config, run.subject.set_params(**{"segment.bone.density_kg_m3": 2000.0}))
     run_sensitivity(heavier, jobs=1, evaluator=counting, config=cfg, progress=False, plots=False)

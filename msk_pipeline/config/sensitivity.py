@@ -173,7 +173,7 @@ class SobolConfig(Model):
     @classmethod
     def _power_of_two(cls, v):
         if v & (v - 1):
-            raise ValueError(f"must be a power of 2 for Saltelli sampling (got {v})")
+            raise ValueError("must be a power of 2 for Saltelli sampling")
         return v
 
 
@@ -190,7 +190,7 @@ class MorrisConfig(Model):
     @classmethod
     def _even(cls, v):
         if v % 2:
-            raise ValueError(f"must be even (got {v})")
+            raise ValueError("must be even")
         return v
 
 
@@ -209,7 +209,7 @@ class ExecutionConfig(Model):
     @classmethod
     def _jobs(cls, v):
         if v is not None and (v == 0 or v < -1):
-            raise ValueError(f"must be a positive number of workers, -1 or null (got {v})")
+            raise ValueError("must be a positive number of workers, -1 or null")
         return v
 
 

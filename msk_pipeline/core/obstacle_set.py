@@ -445,9 +445,38 @@ def wrap_ellipsoid(p, s, semi_axes, *, arc_points: int = 8, nodes: int = 25, tol
     tan_t = np.zeros((n_all, 3))
     idx = np.flatnonzero(active)
     if idx.size:
+        m = nodes - 1
         x, conv = _ellipsoid_newton(p[idx], s[idx], a[idx], sph.arc_points[idx] * a[idx, None, :],
                                     tol=tol, max_iter=max_iter)
-        m = nodes - 1
+        # attachments nearly opposite (in the sphere image): several geodesics compete; start
+        # also from the wraps around unit spheres shifted across the P-S line, keep the shortest
+        pu, su = p[idx] / a[idx], s[idx] / a[idx]
+        cosang = (pu * su).sum(-1) / (_norm(pu) * _norm(su))
+        near = np.flatnonzero(cosang < np.cos(np.radians(150.0)))
+        if near.size:
+            f_best = _ellipsoid_objective(x[near], p[idx][near], s[idx][near], m)
+            f_best = np.where(conv[near], f_best, np.inf)
+            axis_ps = _unit(su[near] - pu[near])
+            e1 = _perpendicular(axis_ps)
+            e2 = _cross(axis_ps, e1)
+            for off in (0.35 * e1, -0.35 * e1, 0.35 * e2, -0.35 * e2):
+                alt = wrap_sphere(pu[near] - off, su[near] - off, 1.0, arc_points=nodes)
+                ok = alt.active
+                if not ok.any():
+                    continue
+                sel = near[ok]
+                x0 = (alt.arc_points[ok] + off[ok][:, None, :]) * a[idx][sel][:, None, :]
+                xk, ck = _ellipsoid_newton(p[idx][sel], s[idx][sel], a[idx][sel], x0, tol=tol,
+                                           max_iter=max_iter)
+                fk = np.where(ck, _ellipsoid_objective(xk, p[idx][sel], s[idx][sel], m), np.inf)
+                better = fk < f_best[ok] - 1e-15
+                if better.any():
+                    x[sel[better]] = xk[better]
+                    conv[sel[better]] = True
+                    tmp = f_best[ok]
+                    tmp[better] = fk[better]
+                    f_best[ok] = tmp
+            flags[idx[near]] |= FLAG_AMBIGUOUS
         d = np.diff(x, axis=1)
         g_len = np.sqrt(m * np.einsum("akc,akc->a", d, d))
         length[idx] = (np.linalg.norm(x[:, 0] - p[idx], axis=-1) + np.linalg.norm(x[:, -1] - s[idx], axis=-1)

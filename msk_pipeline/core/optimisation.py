@@ -54,6 +54,9 @@ SIGMA_0_PA = 1.0e6
 #: Interior-point start: x = START_FRACTION * capacity.
 START_FRACTION = 0.2
 
+#: Smallest centring parameter of the interior point.
+SIGMA_MIN = 0.05
+
 #: Relative Levenberg-Marquardt damping of the dual Newton steps.
 DUAL_DAMPING = 1.0e-8
 
@@ -325,7 +328,8 @@ def _interior_point(B, b, u, p, inv2w, tol, max_iter):
         dv, dlam, dz = direction(0.0)                                 # predictor (affine)
         alpha = max_step(dv, dz, 1.0)
         mu_aff = ((v + alpha * dv) * (z + alpha * dz)).sum((0, 1)) * inv_two_n
-        sigma_mu = np.clip(mu_aff / np.maximum(mu, 1e-300), 0.0, 1.0) ** 3 * mu
+        # Mehrotra's centring, kept above SIGMA_MIN: without the floor some infeasible frames cycle
+        sigma_mu = np.maximum(np.clip(mu_aff / np.maximum(mu, 1e-300), 0.0, 1.0) ** 3, SIGMA_MIN) * mu
         dv, dlam, dz = direction(sigma_mu - dv * dz)                 # corrector
         alpha = np.where(conv, 0.0, max_step(dv, dz, 0.995))
         v = v + alpha * dv
@@ -333,7 +337,8 @@ def _interior_point(B, b, u, p, inv2w, tol, max_iter):
         lam = [lj + alpha * dl for lj, dl in zip(lam, dlam)]
         iters += ~conv
     x = np.where(live, v[0], 0.0).T
-    return x, np.stack(lam, axis=1), iters, conv
+    return (x, np.stack(lam, axis=1), np.where(live, z[0], 0.0).T, np.where(live, z[1], 0.0).T,
+            iters, conv)
 
 
 def _linprog_frames(B, b, u, w):
@@ -416,14 +421,34 @@ def static_optimisation(arms, required_moment, capacity, pcsa, *, known_forces=N
         lam = np.zeros((F, B.shape[2]))
         iters = np.zeros(F, dtype=int)
         conv = np.zeros(F, dtype=bool)
+        polished = np.zeros(F, dtype=bool)       # finished by Newton (closed-form forces)
+        ipm_done = np.zeros(F, dtype=bool)       # finished by the interior point
+        zl_ipm = np.zeros((F, n))
+        zu_ipm = np.zeros((F, n))
         if newton_iter > 0:
             x, lam, iters, conv = _dual_newton(B, b, u, p, inv2w, tol_p, int(newton_iter))
+            polished[:] = conv
         rest = np.flatnonzero(~conv)
         if rest.size:
-            xr, lr, itr, cr = _interior_point(B[rest], b[rest], u[rest], p, inv2w,
-                                              (tol_p[rest], 1e-10, 1e-13), int(max_iter))
+            xr, lr, zlr, zur, itr, cr = _interior_point(B[rest], b[rest], u[rest], p, inv2w,
+                                                        (tol_p[rest], 1e-10, 1e-13), int(max_iter))
             x[rest], lam[rest], conv[rest] = xr, lr, cr
+            zl_ipm[rest], zu_ipm[rest], ipm_done[rest] = zlr, zur, True
             iters[rest] += itr
+        stuck = np.flatnonzero(~conv)
+        if stuck.size:
+            # rare frames whose interior point stalls (huge reserve multipliers): solve with a
+            # 100 times lighter reserve weight, scale the multipliers up and finish by Newton
+            xr, lr, _, _, itr, cr = _interior_point(B[stuck], b[stuck], u[stuck], p, 100 * inv2w,
+                                                    (tol_p[stuck], 1e-10, 1e-13), int(max_iter))
+            sel = stuck[cr]
+            iters[stuck] += itr
+            if sel.size:
+                xp, lp, itp, cp = _dual_newton(B[sel], b[sel], u[sel], p, inv2w, tol_p[sel],
+                                               int(polish_iter), lam0=100.0 * lr[cr])
+                ok = sel[cp]
+                x[ok], lam[ok], conv[ok], polished[ok] = xp[cp], lp[cp], True, True
+                iters[sel] += itp
         x = np.clip(x, 0.0, u)
         tau_k = lam * inv2w
         # polish: where the reserve is within tolerance, solve with the moment equations as hard
@@ -436,9 +461,13 @@ def static_optimisation(arms, required_moment, capacity, pcsa, *, known_forces=N
             ok = small[cp]
             x[ok], lam[ok], tau_k[ok] = xp[cp], lp[cp], 0.0
             iters[small] += itp
+            polished[ok] = True
     s = np.sum(B * lam[:, None, :], axis=2)
     if p != 1.0:
+        # bound multipliers: the interior point's own, or from stationarity where Newton finished
         zl, zu = _bound_multipliers(x, s, u, p)
+        ipm = np.flatnonzero(~polished & ipm_done)
+        zl[ipm], zu[ipm] = zl_ipm[ipm], zu_ipm[ipm]
     grad = b - np.sum(B * x[..., None], axis=1) - tau_k
     active = x * scale
     reserve = np.einsum("fk,fki->fi", tau_k, dirs)

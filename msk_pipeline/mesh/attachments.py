@@ -2,8 +2,9 @@
 
 An attachment area is either a footprint mesh or the part of the muscle
 surface within a contact tolerance of a bone, inside a box region.  The area is
-resampled into a regular ~1 mm surface mesh (edges subdivided to
-``spacing_mm``); its nodes are the face centroids, weighted by face area.
+covered by nodes about ``spacing_mm`` (1 mm) apart, evenly spread over each
+triangle and weighted by the area they stand for (the thesis uses the nodes of a
+regular 1 mm mesh, Section 8.2.2).
 Weighted k-means (scikit-learn, fixed seed) gives one point per line; each
 point is projected onto the area surface.  Origins and insertions are paired
 by a minimum-total-distance assignment (no crossings for points in a plane),
@@ -26,7 +27,7 @@ from msk_pipeline.errors import MskError
 
 @dataclass(frozen=True)
 class SurfaceNodes:
-    """Nodes of a resampled surface: face centroids (N, 3), face areas (N,), triangles (N, 3, 3)."""
+    """Nodes of a surface: points (N, 3), the area each stands for (N,), parent triangles (N, 3, 3)."""
 
     points: np.ndarray
     areas: np.ndarray
@@ -49,59 +50,93 @@ class SurfaceNodes:
         return np.average(self.points, axis=0, weights=self.areas)
 
 
-def _barycentric_pattern(n: int) -> np.ndarray:
-    """Weights (n^2, 3, 3) splitting a triangle into n^2 congruent ones (each edge in n parts)."""
-    tris = []
-    for i in range(n):
-        for j in range(n - i):
-            a, b, c = (i, j), (i + 1, j), (i, j + 1)
-            tris.append((a, b, c))
-            if j < n - i - 1:
-                tris.append(((i + 1, j), (i + 1, j + 1), (i, j + 1)))
-    w = np.array([[[n - p - q, p, q] for p, q in t] for t in tris], dtype=float) / n
-    return w
-
-
 def subdivide_triangles(triangles, max_edge: float) -> np.ndarray:
-    """Split each triangle (N, 3, 3) regularly so that no edge exceeds ``max_edge``.
+    """Split triangles (N, 3, 3) at the midpoint of their longest edge until no edge exceeds ``max_edge``.
 
-    A triangle whose longest edge is ``e`` becomes ``ceil(e / max_edge)^2``
-    congruent copies scaled down (a regular mesh of the face, unlike repeated
-    edge halving, which over-refines).
+    Longest-edge bisection keeps the pieces well shaped and, unlike a uniform
+    split by the longest edge, does not over-refine slivers; the area is kept
+    exactly.  (The pieces need not be conforming: only their centroids and
+    areas are used.)
 
-    >>> t = np.array([[[0, 0, 0], [3, 0, 0], [0, 3, 0]]], dtype=float)
-    >>> subdivide_triangles(t, 1.0).shape
-    (9, 3, 3)
+    >>> t = np.array([[[0, 0, 0], [4, 0, 0], [0, 4, 0]]], dtype=float)
+    >>> s = subdivide_triangles(t, 1.5)
+    >>> bool(np.linalg.norm(s - np.roll(s, 1, axis=1), axis=2).max() <= 1.5), len(s)
+    (True, 32)
     """
     tri = np.asarray(triangles, dtype=float).reshape(-1, 3, 3)
     if len(tri) == 0 or not np.isfinite(max_edge):
         return tri
-    edge = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
-    n = np.maximum(1, np.ceil(edge / max_edge - 1e-9)).astype(int)
-    out = []
-    for k in np.unique(n):
-        w = _barycentric_pattern(int(k))
-        out.append(np.einsum("mij,njd->nmid", w, tri[n == k]).reshape(-1, 3, 3))
-    return np.concatenate(out)
+    done = []
+    while len(tri):
+        # edge k joins vertex k and vertex k+1
+        edge = np.linalg.norm(np.roll(tri, -1, axis=1) - tri, axis=2)
+        longest = edge.max(axis=1)
+        ok = longest <= max_edge
+        done.append(tri[ok])
+        tri, edge = tri[~ok], edge[~ok]
+        if not len(tri):
+            break
+        k = np.argmax(edge, axis=1)
+        idx = np.arange(len(tri))
+        a = tri[idx, k]
+        b = tri[idx, (k + 1) % 3]
+        c = tri[idx, (k + 2) % 3]
+        m = 0.5 * (a + b)
+        tri = np.concatenate([np.stack([a, m, c], axis=1), np.stack([m, b, c], axis=1)])
+    return np.concatenate(done)
+
+
+#: Plastic-number (R2) sequence constants: a deterministic, evenly spread point set in a square.
+_PHI2 = 1.32471795724474602596
+_R2 = np.array([1.0 / _PHI2, 1.0 / _PHI2 ** 2])
+
+
+def triangle_nodes(triangles, *, spacing_mm: float = 1.0) -> SurfaceNodes:
+    """About one node per ``spacing_mm`` of surface, spread evenly over each triangle.
+
+    A triangle of area A and longest edge e gets ``n = max(ceil(1.155 A / s^2),
+    ceil(e / s))`` nodes (the density of a regular triangular lattice of step s,
+    and at least one per s along slivers), placed by the R2 low-discrepancy
+    sequence mapped uniformly onto the triangle; each carries ``A / n``.  The
+    node's parent triangle is kept for projections.
+
+    >>> t = np.array([[[0, 0, 0], [10, 0, 0], [0, 10, 0]]], dtype=float)
+    >>> n = triangle_nodes(t, spacing_mm=1.0)
+    >>> len(n), round(n.area, 9)
+    (58, 50.0)
+    """
+    tri = np.asarray(triangles, dtype=float).reshape(-1, 3, 3)
+    if len(tri) == 0:
+        return SurfaceNodes(np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3, 3)))
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    keep = area > 0
+    tri, area = tri[keep], area[keep]
+    longest = np.linalg.norm(np.roll(tri, -1, axis=1) - tri, axis=2).max(axis=1)
+    s2 = spacing_mm * spacing_mm
+    n = np.maximum(np.ceil(1.1547 * area / s2 - 1e-9), np.ceil(longest / spacing_mm - 1e-9))
+    n = np.maximum(n, 1).astype(int)
+    owner = np.repeat(np.arange(len(tri)), n)
+    k = np.arange(len(owner)) - np.repeat(np.cumsum(n) - n, n)
+    uv = np.mod(0.5 + (k[:, None] + 1) * _R2, 1.0)
+    su = np.sqrt(uv[:, 0])
+    w = np.c_[1.0 - su, su * (1.0 - uv[:, 1]), su * uv[:, 1]]
+    parent = tri[owner]
+    pts = np.einsum("nk,nkd->nd", w, parent)
+    return SurfaceNodes(pts, (area / n)[owner], parent)
 
 
 def surface_nodes(mesh: trimesh.Trimesh, *, spacing_mm: float = 1.0, faces=None) -> SurfaceNodes:
-    """Regular resampling of (the ``faces`` subset of) ``mesh``: no edge above ``spacing_mm``.
+    """Nodes of (the ``faces`` subset of) ``mesh``, about one per ``spacing_mm``, see :func:`triangle_nodes`.
 
     >>> import trimesh
     >>> n = surface_nodes(trimesh.creation.box((10, 10, 10)), spacing_mm=1.0)
-    >>> round(n.area, 6), bool(np.linalg.norm(n.triangles[:, 0] - n.triangles[:, 1], axis=1).max() <= 1.0)
+    >>> round(n.area, 6), bool(abs(len(n) - 1.155 * 600) < 60)
     (600.0, True)
     """
     tri = np.asarray(mesh.triangles)
     if faces is not None:
         tri = tri[np.asarray(faces)]
-    tri = subdivide_triangles(tri, spacing_mm)
-    if len(tri) == 0:
-        return SurfaceNodes(np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3, 3)))
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    keep = area > 0
-    return SurfaceNodes(tri[keep].mean(axis=1), area[keep], tri[keep])
+    return triangle_nodes(tri, spacing_mm=spacing_mm)
 
 
 class TriangleSoupDistance:
@@ -181,15 +216,14 @@ def contact_nodes(muscle: trimesh.Trimesh, bone: TriangleSoupDistance, *, tolera
                   spacing_mm: float = 1.0) -> SurfaceNodes:
     """Nodes of the muscle surface within ``tolerance_mm`` of the bone surface.
 
-    Faces of the muscle that may come that close are resampled to ``spacing_mm``;
-    a node counts when its face centroid is within the tolerance.
+    Faces of the muscle that may come that close get nodes every ``spacing_mm``
+    (:func:`triangle_nodes`); a node counts when it is within the tolerance.
     """
     tri = np.asarray(muscle.triangles)
     cen = tri.mean(axis=1)
     reach = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
     cd, _ = bone.tree.query(cen, k=1)     # surface distance >= cd - bone.reach
-    near = np.flatnonzero(cd - bone.reach - reach <= tolerance_mm)
-    nodes = surface_nodes(muscle, spacing_mm=spacing_mm, faces=near)
+    nodes = triangle_nodes(tri[cd - bone.reach - reach <= tolerance_mm], spacing_mm=spacing_mm)
     if len(nodes) == 0:
         return nodes
     return nodes.subset(bone.within(nodes.points, tolerance_mm))
@@ -251,7 +285,8 @@ def attachment_points(nodes: SurfaceNodes, n_lines: int, *, seed: int = 0, n_ini
                        "contact tolerance inside the region)")
     centres, _ = kmeans_centres(nodes.points, n_lines, weights=nodes.areas, seed=seed,
                                 n_init=n_init, what=what)
-    _, on_area = TriangleSoupDistance(nodes.triangles, max_edge_mm=np.inf).query(centres)
+    parents = np.unique(nodes.triangles.reshape(len(nodes), -1), axis=0).reshape(-1, 3, 3)
+    _, on_area = TriangleSoupDistance(parents, max_edge_mm=np.inf).query(centres)
     return on_area
 
 

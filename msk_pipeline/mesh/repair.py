@@ -14,9 +14,12 @@ libraries, in this order:
    also collapses the 0.01 mm slivers;
 5. repair holes, self-intersections and degeneracies (MeshFix via pymeshfix);
    open surfaces (attachment footprints) get only their small holes filled;
-6. split edges longer than 1.5 target edges (``trimesh.remesh.subdivide_to_size``):
-   coarse input, and flat regions that the decimation left coarse;
-7. smooth without shrinking (Taubin lambda/mu filter, trimesh), closed surfaces only;
+6. isotropic remeshing to the target edge length (Botsch & Kobbelt 2004, as
+   implemented by gpytoolbox), projecting onto the repaired surface; closed
+   surfaces get a MeshFix pass after it;
+7. smooth without shrinking (Taubin lambda/mu filter, trimesh), closed surfaces
+   only; the number of passes is halved until the smoothing adds no
+   self-intersection (thin muscle borders);
 8. a last MeshFix pass on closed surfaces.
 
 Then the guarantees are checked and a :class:`~msk_pipeline.errors.MeshError`
@@ -49,7 +52,7 @@ import trimesh
 
 from msk_pipeline.config.mesh import CleanMeshOptions
 from msk_pipeline.errors import MeshError
-from msk_pipeline.mesh.metrics import (distances_to_surface, edge_counts, face_components,
+from msk_pipeline.mesh.metrics import (count_self_intersections, distances_to_surface, edge_counts, face_components,
                                        mesh_metrics, sample_points)
 
 #: Faces of an equilateral triangle of unit edge per unit area: 1 / (sqrt(3) / 4).
@@ -59,8 +62,8 @@ _FACES_PER_AREA = 4.0 / np.sqrt(3.0)
 TAUBIN_LAMBDA = 0.5
 TAUBIN_NU = 0.52
 
-#: Edges longer than this many target edges are split (step 6).
-MAX_EDGE_FACTOR = 1.5
+#: Iterations of the isotropic remeshing (step 6).
+REMESH_ITERATIONS = 10
 
 
 def _mesh(vertices, faces) -> trimesh.Trimesh:
@@ -196,6 +199,40 @@ def fill_small_holes(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, int]:
     return _mesh(v, f), int(filled)
 
 
+def smooth(mesh: trimesh.Trimesh, *, iterations: int) -> tuple[trimesh.Trimesh, int]:
+    """Taubin lambda/mu smoothing (``iterations`` pairs), halved until it adds no self-intersection.
+
+    On thin sheets (muscle borders) a strong smoothing can pull the two sides
+    through each other; MeshFix would then cut the region out.  Returns the
+    smoothed mesh and the number of pairs used (0: not smoothed).
+    """
+    base = count_self_intersections(mesh)
+    n = int(iterations)
+    while n > 0:
+        out = mesh.copy()
+        trimesh.smoothing.filter_taubin(out, lamb=TAUBIN_LAMBDA, nu=TAUBIN_NU, iterations=2 * n)
+        if count_self_intersections(out) <= max(base, 0):
+            return out, n
+        n //= 2
+    return mesh, 0
+
+
+def remesh_isotropic(mesh: trimesh.Trimesh, *, edge_mm: float, iterations: int = 10) -> trimesh.Trimesh:
+    """Isotropic remeshing to edges of about ``edge_mm`` (Botsch & Kobbelt 2004, gpytoolbox).
+
+    Edges are split, collapsed and flipped and vertices relaxed tangentially,
+    each new vertex projected back onto the input surface; open borders stay put.
+    Very coarse input (edges many times the target) is first split so that the
+    projection has a surface to follow.
+    """
+    import gpytoolbox
+
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    f = np.asarray(mesh.faces, dtype=np.int64)
+    v, f = gpytoolbox.remesh_botsch(v, f.astype(np.int32), i=int(iterations), h=float(edge_mm), project=True)
+    return _mesh(v, f)
+
+
 def target_face_count(area_mm2: float, edge_mm: float) -> int:
     """Faces of a mesh of equilateral triangles of edge ``edge_mm`` covering ``area_mm2``.
 
@@ -264,18 +301,14 @@ def clean_mesh(mesh: trimesh.Trimesh, *, target_edge_mm: float, closed: bool = T
         m, steps["holes_filled"] = fill_small_holes(m)
     if len(m.faces) == 0:
         raise _fail(name, file, "repair", "MeshFix removed every face (the surface is beyond repair)")
-    # 6. split edges longer than the target (coarse input, or flat regions after decimation)
-    edges, _ = edge_counts(m.faces, len(m.vertices))
-    lengths = np.linalg.norm(m.vertices[edges[:, 0]] - m.vertices[edges[:, 1]], axis=1)
-    if lengths.max() > MAX_EDGE_FACTOR * target_edge_mm:
-        v, f = trimesh.remesh.subdivide_to_size(m.vertices, m.faces,
-                                                max_edge=MAX_EDGE_FACTOR * target_edge_mm, max_iter=20)
-        m = _mesh(v, f)
-        steps["subdivided_faces"] = int(len(m.faces))
+    # 6. isotropic remeshing to the target edge (Botsch-Kobbelt, gpytoolbox), projected on the surface
+    m = remesh_isotropic(m, edge_mm=target_edge_mm, iterations=REMESH_ITERATIONS)
+    steps["remeshed_faces"] = int(len(m.faces))
+    if closed:
+        m = meshfix_closed(m)
     # 7. smoothing without shrinking
     if closed and options.smoothing_iterations:
-        trimesh.smoothing.filter_taubin(m, lamb=TAUBIN_LAMBDA, nu=TAUBIN_NU,
-                                        iterations=2 * options.smoothing_iterations)
+        m, steps["smoothing_iterations"] = smooth(m, iterations=options.smoothing_iterations)
     # 8. last repair pass
     if closed:
         m = meshfix_closed(m)

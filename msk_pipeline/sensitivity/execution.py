@@ -10,9 +10,9 @@ chunk is written at once (atomically) to a chunked on-disk store, so
 * a killed run loses at most the chunks in flight, and a rerun with
   ``resume=True`` evaluates only the missing ones (the store's ``study.json``
   holds a key of everything the results depend on; another key clears it);
-* the parent holds only the chunks in flight (a bounded window) and, at the
-  end, the summaries (``n_samples x output size`` floats), never the
-  evaluations' full outputs;
+* the parent holds only the chunks in flight (a bounded window); the outputs
+  are assembled in sample order into a file-backed array (``y.npy`` in the
+  store, memory-mapped), so memory stays flat as the number of samples grows;
 * a failed evaluation is kept as NaN with its message and parameter values,
   and does not stop the others (a chunk with failures is evaluated again on a
   rerun).
@@ -40,6 +40,7 @@ from msk_pipeline.io.atomic import atomic_write_text, write_npz
 
 STUDY_FILE = "study.json"
 CHUNK_PREFIX = "chunk_"
+RESULTS_FILE = "y.npy"
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,10 @@ class Failure:
 
 @dataclass
 class SampleResults:
-    """Outputs of every sample in sample order (NaN where the evaluation failed)."""
+    """Outputs of every sample in sample order (NaN where the evaluation failed).
+
+    ``y`` is memory-mapped from the store when the run has one.
+    """
 
     y: np.ndarray
     failures: list[Failure] = field(default_factory=list)
@@ -273,7 +277,9 @@ def run_samples(fn: Callable[[np.ndarray], Any], X: np.ndarray, *, output_shape:
             bar.update(len(y))
 
     if y_mem is None:
-        y_out = np.full((n, *shape), np.nan)
+        # assemble into a file-backed array: the parent's memory does not grow with the samples
+        y_out = np.lib.format.open_memmap(chunks.root / RESULTS_FILE, mode="w+", dtype=np.float64,
+                                          shape=(n, *shape))
         for s in starts:
             chunk = chunks.read(chunks.chunk_path(s))
             if chunk is None or chunk["y"].shape != (min(chunk_size, n - s), *shape):
@@ -282,6 +288,7 @@ def run_samples(fn: Callable[[np.ndarray], Any], X: np.ndarray, *, output_shape:
             for i, e in enumerate(chunk["error"]):
                 if e:
                     errors_mem[s + i] = str(e)
+        y_out.flush()
     else:
         y_out = y_mem
     failures = [Failure(i, X[i].copy(), errors_mem[i]) for i in sorted(errors_mem)]

@@ -175,6 +175,7 @@ def _global_frame(study: Study, res: SampleResults, cfg: SensitivityConfig) -> t
                               "sigma": "sigma_n"})
         t2 = None
     kind_of, part_of = dict(zip(names, kinds)), dict(zip(names, parts))
+    mean_of = dict(zip(names, np.asarray(y).mean(axis=0)))   # the output's mean over the samples [N]
     out = []
     for frame in (t, t2):
         if frame is None:
@@ -185,6 +186,7 @@ def _global_frame(study: Study, res: SampleResults, cfg: SensitivityConfig) -> t
         frame.insert(3, "part", frame["output_id"].map(part_of))
         frame.insert(4, "force", cfg.force)
         frame.insert(5, "summary", cfg.summary)
+        frame.insert(6, "output_mean_n", frame["output_id"].map(mean_of))
         out.append(frame)
     return out[0], out[1]
 
