@@ -43,7 +43,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("validate", "validate", "run_validate", ("validation.csv",), False,
           "Compare with literature, published models and EMG; writes validation.csv and reports/<run>/report.html."),
     Stage("sensitivity", "sensitivity", "run_sensitivity",
-          ("sensitivity_oat.csv", "sensitivity_sobol.csv", "sensitivity_morris.csv"), False,
+          ("sensitivity_failures.csv",), False,
           "One-at-a-time, Sobol and Morris sensitivity; writes sensitivity_*.csv and plots."),
 )
 STAGE_BY_NAME = {s.name: s for s in STAGES}

@@ -8,6 +8,7 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 
 from msk_pipeline.config.base import Model
+from msk_pipeline.config.sensitivity import SensitivityConfig
 
 PathModel = Literal["torus", "via_point", "straight", "obstacle_set"]
 
@@ -63,7 +64,7 @@ class DynamicsConfig(Model):
     cost_exponent: float = Field(default=3.0, ge=1, description="p in sum (F/PCSA)^p (Eq. 8.1)")
     enforce: Literal["all", "movement_axis"] = "all"
     reserve_weight: float = Field(default=1.0e6, gt=0,
-                                  description="penalty on reserve torques, relative to the muscle cost")
+                                  description="penalty per (N m)^2 of reserve torque, against a muscle cost in MPa^p")
     include_passive: bool = True
     line_moments: Literal["virtual_work", "line_of_action"] = Field(
         default="virtual_work",
@@ -96,6 +97,7 @@ class RunConfig(Model):
     dynamics: DynamicsConfig = DynamicsConfig()
     moment_arms: MomentArmConfig = MomentArmConfig()
     output: OutputConfig = OutputConfig()
+    sensitivity: SensitivityConfig = SensitivityConfig()
     seed: int = Field(default=0, ge=0)
 
     @field_validator("name")

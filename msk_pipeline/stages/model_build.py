@@ -8,6 +8,8 @@ subject given as meshes, from the artefacts of the ``attachments`` and
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from msk_pipeline.config.load import Run
@@ -19,11 +21,15 @@ from msk_pipeline.io.manifest import RunFolder
 MM = 1e-3
 
 
-def segment_of(subject: SubjectConfig) -> tuple[Segment, list[dict]]:
-    """Upper-arm mass and inertia from the nested elliptic cylinders (Eqs. 5.33-5.36)."""
+def segment_of(subject: SubjectConfig):
+    """Upper-arm mass and inertia from the nested elliptic cylinders (Eqs. 5.33-5.36), and the layer table."""
+    return _segment_cached(subject.segment)
+
+
+@lru_cache(maxsize=1024)
+def _segment_cached(s):
     from msk_pipeline.core.inertia import segment_from_layers
 
-    s = subject.segment
     segment, table = segment_from_layers(s.skin, s.soft_tissue, s.bone, s.canal)
     if s.mass_kg is not None:   # a measured mass overrides the cylinders, inertia scaled with it
         scale = s.mass_kg / segment.mass

@@ -135,6 +135,14 @@ def simulate_model(run: Run, model: ShoulderModel, *, with_points: bool = True) 
                  first_angle_deg=float(kin.angles_deg[frames[0]]),
                  last_angle_deg=float(kin.angles_deg[frames[-1]]))
     _, seg_table = segment_of(run.subject)
+    bad = ~np.asarray(forces.converged)
+    if bad.any():
+        frames = np.flatnonzero(bad)
+        diag.add("optimisation_not_converged", f"static optimisation did not converge at {frames.size} "
+                 f"frame(s) ({kin.angles_deg[frames[0]]:g}-{kin.angles_deg[frames[-1]]:g} deg)",
+                 movement=kin.movement, line_id="", n_frames=int(frames.size),
+                 first_angle_deg=float(kin.angles_deg[frames[0]]),
+                 last_angle_deg=float(kin.angles_deg[frames[-1]]))
     return SimulationResult(model=model, kinematics=kin, paths=paths, forces=forces, diagnostics=diag,
                             enforce=run.config.dynamics.enforce, segment_table=seg_table)
 
