@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from msk_pipeline.config.base import Model
+from msk_pipeline.config.base import Model, Vec3
 from msk_pipeline.config.sensitivity import SensitivityConfig
 
 PathModel = Literal["torus", "via_point", "straight", "obstacle_set"]
@@ -50,6 +50,37 @@ class MovementConfig(Model):
         return self.kind if self.kind != "elevation" else f"elevation_{self.plane_deg:g}"
 
 
+class ObstacleSpec(Model):
+    """One obstacle of the obstacle-set path model, fixed to the humerus (humerus frame)."""
+
+    kind: Literal["sphere", "cylinder", "ellipsoid"]
+    centre_mm: Vec3
+    radius_mm: float | None = Field(default=None, gt=0, description="sphere, cylinder")
+    axis: Vec3 | None = Field(default=None, description="cylinder axis (unit vector)")
+    semi_axes_mm: Vec3 | None = Field(default=None, description="ellipsoid")
+    lines: list[str] | None = Field(default=None, description="line ids wrapping over it (default: all)")
+    sense: Literal[-1, 0, 1] = 0
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.kind in ("sphere", "cylinder") and self.radius_mm is None:
+            raise ValueError(f"a {self.kind} needs radius_mm")
+        if self.kind == "cylinder" and self.axis is None:
+            raise ValueError("a cylinder needs axis")
+        if self.kind == "ellipsoid" and self.semi_axes_mm is None:
+            raise ValueError("an ellipsoid needs semi_axes_mm")
+        return self
+
+
+class ObstacleConfig(Model):
+    """Obstacles of the ``obstacle_set`` path model; empty ``shapes``: one sphere on the humeral head."""
+
+    head_radius_mm: float | None = Field(default=None, gt=0,
+                                         description="default: mean semi-axis of the bone ellipse")
+    margin_mm: float = Field(default=16.0, ge=0, description="soft tissue over the head")
+    shapes: list[ObstacleSpec] = []
+
+
 class PathConfig(Model):
     model: PathModel = "torus"
     bulging: bool = True
@@ -57,6 +88,7 @@ class PathConfig(Model):
     torus_radius: Literal["current", "rest"] = Field(
         default="current", description="Step II of Section 7.2 at every pose (current) or at rest only")
     arc_points: int = Field(default=16, ge=2, le=1000, description="points per arc in paths.npz")
+    obstacles: ObstacleConfig = ObstacleConfig()
 
 
 class DynamicsConfig(Model):

@@ -409,7 +409,13 @@ def wrap_ellipsoid(p, s, semi_axes, *, arc_points: int = 8, nodes: int = 25, tol
     surface, backtracking on ``F``.  The end nodes are held on the tangent
     ellipses of ``P`` and ``S`` (the polar planes ``x . M P = 1``), so the
     straight parts are tangent and ``dL/dP = unit(P - x_1)`` (virtual work)
-    holds exactly for the discrete path.  Converged when the reduced gradient
+    holds up to the discretisation (the polar plane moves with ``P``; its
+    multiplier is of order ``(arc angle / (K-1))^2``; measured < 2e-5 m on moment
+    arms with 25 nodes).  Nearly opposite attachments (in the sphere image,
+    > 150 deg apart) have competing geodesics: four more starts, the shortest
+    kept, flagged :data:`FLAG_AMBIGUOUS`; a longer geodesic can still be picked
+    there (length jumps < 0.5 mm seen over the pole of an ellipsoid centred at the
+    GH centre).  Converged when the reduced gradient
     (dimensionless) is below ``tol``; else :data:`FLAG_NOT_CONVERGED`.  The
     discretisation shortens the arc by about ``arc * (arc_angle/(K-1))^2 / 24``
     (chords of a curve); 25 nodes give < 20 um on a 50 mm arc.

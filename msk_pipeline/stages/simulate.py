@@ -44,11 +44,33 @@ def paths_of(run: Run, model: ShoulderModel, rotation: np.ndarray, *, path_model
     obstacles = None
     chosen = path_model or p.model
     if chosen == "obstacle_set":
-        from msk_pipeline.core.obstacle_set import default_obstacles
-        obstacles = default_obstacles(model)
+        obstacles = obstacles_of(p.obstacles, model)
     return compute_paths(model, rotation, path_model=chosen, bulging=p.bulging,
                          bone_correction_on=p.bone_correction, arc_points=p.arc_points, obstacles=obstacles,
                          with_points=with_points, torus_radius=p.torus_radius)
+
+
+def obstacles_of(cfg, model: ShoulderModel):
+    """The obstacle set of a run: the configured shapes, or one sphere on the humeral head."""
+    from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles
+
+    if not cfg.shapes:
+        head = None if cfg.head_radius_mm is None else cfg.head_radius_mm * 1e-3
+        return default_obstacles(model, head, margin=cfg.margin_mm * 1e-3)
+    shapes, line_obstacle, sense = [], np.full(model.n_lines, -1), np.zeros(model.n_lines, dtype=int)
+    for k, spec in enumerate(cfg.shapes):
+        shape = {"kind": spec.kind, "centre_h": np.asarray(spec.centre_mm) * 1e-3, "name": f"{spec.kind}{k}"}
+        if spec.radius_mm is not None:
+            shape["radius"] = spec.radius_mm * 1e-3
+        if spec.axis is not None:
+            shape["axis_h"] = np.asarray(spec.axis)
+        if spec.semi_axes_mm is not None:
+            shape["semi_axes"] = np.asarray(spec.semi_axes_mm) * 1e-3
+        shapes.append(shape)
+        for j, lid in enumerate(model.line_ids):
+            if spec.lines is None or lid in spec.lines:
+                line_obstacle[j], sense[j] = k, spec.sense
+    return Obstacles.build(shapes, line_obstacle, sense)
 
 
 @dataclass(frozen=True)

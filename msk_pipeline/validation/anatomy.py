@@ -1,0 +1,188 @@
+"""Anatomical checks of muscle paths against meshes (thesis Sections 9.1 and 9.2).
+
+Pure functions: they take ``trimesh.Trimesh`` objects and arrays, never files.
+Conventions (decided here, docs/notes/obstacle_set.md):
+
+* meshes and points are in the **global frame in metres** (origin at the GH
+  centre, X lateral, Y superior, Z posterior).  Bones are given in the rest
+  pose; the humerus moves with the humerus rotation of each frame, scapula
+  and clavicle are fixed.  Convert scan-frame meshes (mm) with the front
+  end's scan->global transform and a factor 1e-3 before calling;
+* polylines are sampled densely (``spacing`` in m) at the midpoints of equal
+  sub-segments, each sample carrying its share of the length;
+* results are pandas DataFrames with unit-suffixed columns (mm, share in 1),
+  ready for validation.csv.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import trimesh
+
+from msk_pipeline.core.model import A_REST
+
+
+def sample_polyline(points: np.ndarray, spacing: float = 5e-4) -> tuple[np.ndarray, np.ndarray]:
+    """Dense samples of polylines ``points`` (..., K, 3) and the length each one carries.
+
+    Every segment is cut into the same number of pieces (enough for the longest
+    segment to have pieces <= ``spacing``); samples are the pieces' midpoints.
+    Returns ``(samples (..., M, 3), weights (..., M))`` with ``weights.sum(-1)``
+    the polyline length.
+
+    >>> import numpy as np
+    >>> s, w = sample_polyline(np.array([[0.0, 0, 0], [0.01, 0, 0], [0.01, 0.02, 0]]), 1e-3)
+    >>> s.shape, round(float(w.sum()), 12)
+    ((40, 3), 0.03)
+    """
+    p = np.asarray(points, dtype=float)
+    seg = np.diff(p, axis=-2)                                        # (..., K-1, 3)
+    seg_len = np.linalg.norm(seg, axis=-1)
+    sub = max(int(np.ceil(seg_len.max() / spacing)) if seg_len.size else 1, 1)
+    t = (np.arange(sub) + 0.5) / sub
+    samples = p[..., :-1, None, :] + seg[..., :, None, :] * t[:, None]
+    weights = np.broadcast_to((seg_len / sub)[..., None], samples.shape[:-1])
+    lead = p.shape[:-2]
+    return samples.reshape(lead + (-1, 3)), np.array(weights).reshape(lead + (-1,))
+
+
+def _inside(mesh: trimesh.Trimesh, pts: np.ndarray) -> np.ndarray:
+    """``mesh.contains`` restricted to points inside the bounding box (fast, same answer)."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(pts), dtype=bool)
+    lo, hi = mesh.bounds
+    cand = np.flatnonzero(np.all((pts >= lo) & (pts <= hi), axis=1))
+    if cand.size:
+        out[cand] = mesh.contains(pts[cand])
+    return out
+
+
+def _distance(mesh: trimesh.Trimesh, pts: np.ndarray) -> np.ndarray:
+    pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+    if len(pts) == 0:
+        return np.zeros(0)
+    _, dist, _ = trimesh.proximity.closest_point(mesh, pts)
+    return np.asarray(dist)
+
+
+def path_envelope_share(points: np.ndarray, line_ids, line_parts, envelopes: dict, *,
+                        spacing: float = 5e-4) -> pd.DataFrame:
+    """Per line, the share of its path inside its part's envelope mesh (rest pose, Section 9.1).
+
+    ``points`` (n, K, 3) polylines (global, m); ``line_parts[i]`` names the key of
+    ``envelopes`` (part id -> watertight mesh, global, m).  Columns: ``line_id``,
+    ``part``, ``length_mm``, ``inside_share`` (0..1), ``outside_length_mm`` and
+    ``max_outside_mm`` (largest distance of a sample outside the envelope to it).
+    """
+    samples, weights = sample_polyline(points, spacing)
+    rows = []
+    for i, (lid, part) in enumerate(zip(line_ids, line_parts)):
+        mesh = envelopes[part]
+        ins = _inside(mesh, samples[i])
+        out_d = _distance(mesh, samples[i][~ins])
+        total = float(weights[i].sum())
+        inside_len = float(weights[i][ins].sum())
+        rows.append({"line_id": lid, "part": part, "length_mm": total * 1e3,
+                     "inside_share": inside_len / total if total > 0 else np.nan,
+                     "outside_length_mm": (total - inside_len) * 1e3,
+                     "max_outside_mm": float(out_d.max()) * 1e3 if out_d.size else 0.0})
+    return pd.DataFrame(rows)
+
+
+def bone_penetration(points: np.ndarray, rotation: np.ndarray, bones: dict, *, line_ids,
+                     angles_deg=None, humerus: str = "humerus", spacing: float = 5e-4) -> pd.DataFrame:
+    """Length of each path inside each bone and the deepest point, per frame and line.
+
+    ``points`` (F, n, K, 3) polylines (global, m) at humerus orientations
+    ``rotation`` (F, 3, 3); ``bones`` name -> mesh in the rest pose (global, m).
+    The bone named ``humerus`` moves with the humerus: samples are taken back
+    to the rest pose (``A_REST R_f^T p``) instead of moving the mesh.  Columns:
+    ``frame``, ``angle_deg`` (if given), ``line_id``, ``bone``, ``inside_length_mm``,
+    ``max_depth_mm`` (largest distance inside to the surface; 0 if none).
+    """
+    pts = np.asarray(points, dtype=float)
+    rot = np.asarray(rotation, dtype=float)
+    samples, weights = sample_polyline(pts, spacing)                  # (F, n, M, 3), (F, n, M)
+    n_f, n_l, n_m = weights.shape
+    rows = []
+    for name, mesh in bones.items():
+        if name == humerus:   # p_rest = A_REST R^T p
+            local = np.einsum("ij,fkj,fnmk->fnmi", A_REST, rot, samples, optimize=True)
+        else:
+            local = samples
+        flat = local.reshape(-1, 3)
+        ins = _inside(mesh, flat)
+        depth = np.zeros(len(flat))
+        if ins.any():
+            depth[ins] = _distance(mesh, flat[ins])
+        ins = ins.reshape(n_f, n_l, n_m)
+        depth = depth.reshape(n_f, n_l, n_m)
+        inside_len = (weights * ins).sum(axis=-1)
+        max_depth = depth.max(axis=-1)
+        for f in range(n_f):
+            for i in range(n_l):
+                row = {"frame": f, "line_id": line_ids[i], "bone": name,
+                       "inside_length_mm": float(inside_len[f, i]) * 1e3,
+                       "max_depth_mm": float(max_depth[f, i]) * 1e3}
+                if angles_deg is not None:
+                    row["angle_deg"] = float(np.asarray(angles_deg)[f])
+                rows.append(row)
+    cols = ["frame"] + (["angle_deg"] if angles_deg is not None else []) + \
+        ["line_id", "bone", "inside_length_mm", "max_depth_mm"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def penetration_summary(table: pd.DataFrame, *, tolerance_mm: float = 0.0) -> pd.DataFrame:
+    """Per bone: how many frames and lines penetrate (inside length > ``tolerance_mm``), the
+    deepest point and where.  Columns: ``bone``, ``n_frames_penetrating``, ``n_lines_penetrating``,
+    ``max_inside_length_mm``, ``max_depth_mm``, ``worst_line_id``, ``worst_frame``."""
+    rows = []
+    for bone, g in table.groupby("bone", sort=True):
+        pen = g[g["inside_length_mm"] > tolerance_mm]
+        worst = g.loc[g["max_depth_mm"].idxmax()] if len(g) else None
+        rows.append({"bone": bone, "n_frames_penetrating": int(pen["frame"].nunique()),
+                     "n_lines_penetrating": int(pen["line_id"].nunique()),
+                     "max_inside_length_mm": float(g["inside_length_mm"].max()),
+                     "max_depth_mm": float(g["max_depth_mm"].max()),
+                     "worst_line_id": worst["line_id"] if len(pen) else "",
+                     "worst_frame": int(worst["frame"]) if len(pen) else -1})
+    return pd.DataFrame(rows)
+
+
+def attachment_checks(points: np.ndarray, *, line_ids, attachment: str, bone_names, bones: dict,
+                      regions=None, region_names=None, global_to_region: np.ndarray | None = None
+                      ) -> pd.DataFrame:
+    """Per attachment: distance to its bone's surface and whether it lies in its named region.
+
+    ``points`` (n, 3) attachments in the rest pose (global, m); ``bone_names[i]``
+    keys ``bones`` (meshes at rest, global, m).  ``regions[i]`` is ``None`` or a
+    box ``(min_mm, max_mm)`` (3-tuples, ``None`` = unbounded, as
+    ``msk_pipeline.config.mesh.RegionSpec``) in the frame reached by the 4x4
+    ``global_to_region`` (default: the global frame in mm, i.e. ``diag(1000, 1000,
+    1000, 1)``; pass ``inverse(scan_to_global) @ diag(1000, ...)`` for scan-frame
+    regions).  Columns: ``line_id``, ``attachment``, ``bone``, ``distance_mm``,
+    ``inside_bone``, ``region``, ``in_region`` (True / False / None when no region).
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    T = np.diag([1000.0, 1000.0, 1000.0, 1.0]) if global_to_region is None else np.asarray(global_to_region)
+    reg_pts = pts @ T[:3, :3].T + T[:3, 3]
+    rows = []
+    for i, lid in enumerate(line_ids):
+        mesh = bones[bone_names[i]]
+        dist = float(_distance(mesh, pts[i:i + 1])[0])
+        inside = bool(_inside(mesh, pts[i:i + 1])[0])
+        in_region = None
+        if regions is not None and regions[i] is not None:
+            lo, hi = regions[i]
+            ok = True
+            for ax in range(3):
+                if lo[ax] is not None and reg_pts[i, ax] < lo[ax]:
+                    ok = False
+                if hi[ax] is not None and reg_pts[i, ax] > hi[ax]:
+                    ok = False
+            in_region = ok
+        rows.append({"line_id": lid, "attachment": attachment, "bone": bone_names[i],
+                     "distance_mm": dist * 1e3, "inside_bone": inside,
+                     "region": (region_names[i] if region_names is not None else ""), "in_region": in_region})
+    return pd.DataFrame(rows)
