@@ -133,6 +133,8 @@ def tables_subject(run: Run) -> SubjectConfig:
     unknown = sorted(set(merged["part"]) - known)
     if unknown:
         raise ArtefactError(f"parts {unknown} are not in the subject file", file=str(run.folder / "attachments.csv"))
+    if "frame" in frames:
+        frames = frames[frames["frame"] == "humerus"]
     point = dict(zip(frames["name"], frames[["x_mm", "y_mm", "z_mm"]].to_numpy(float).tolist()))
     data = subject.model_dump()
     data["meshes"] = None

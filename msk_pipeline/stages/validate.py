@@ -198,6 +198,32 @@ def _reproduction(metrics: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index(drop=True)
 
 
+def anatomy_rows(anatomy: dict, movement: str) -> pd.DataFrame:
+    """Rows of validation.csv from the anatomical checks (role ``anatomy``)."""
+    rows = []
+    for r in anatomy["anatomy_envelope"].itertuples():
+        rows.append({"source": "anatomy_envelope", "role": "anatomy", "movement": movement, "part": r.part,
+                     "line_id": r.line_id, "quantity": "inside_share_rest", "units": "-",
+                     "model_value": r.inside_share, "max_excursion": r.max_outside_mm,
+                     "verdict": "agrees" if r.inside_share >= 0.9 else "partly" if r.inside_share >= 0.5
+                     else "disagrees", "caveat": "share of the rest-pose path inside the part's envelope "
+                     "(Section 9.1); max_excursion = largest distance outside, mm"})
+    for r in anatomy["anatomy_penetration_summary"].itertuples():
+        rows.append({"source": "anatomy_penetration", "role": "anatomy", "movement": movement, "part": "",
+                     "line_id": r.worst_line_id, "quantity": f"inside_{r.bone}_mm", "units": "mm",
+                     "model_value": r.max_inside_length_mm, "max_excursion": r.max_depth_mm,
+                     "verdict": "agrees" if r.n_frames_penetrating == 0 else "disagrees",
+                     "caveat": f"{r.n_lines_penetrating} line(s) in {r.n_frames_penetrating} frame(s) pass "
+                     f"through the {r.bone} by more than 0.5 mm (Figs. 8.10, 8.14)"})
+    for r in anatomy["anatomy_attachments"].itertuples():
+        verdict = "agrees" if (r.in_region is not False and r.distance_mm <= 3.0) else "disagrees"
+        rows.append({"source": "anatomy_attachments", "role": "anatomy", "movement": movement, "part": "",
+                     "line_id": r.line_id, "quantity": f"{r.attachment}_distance_to_{r.bone}_mm", "units": "mm",
+                     "model_value": r.distance_mm, "verdict": verdict,
+                     "caveat": f"region {r.region or '-'}: {r.in_region} (Section 9.2)"})
+    return pd.DataFrame(rows)
+
+
 def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFERENCE_DIR, user_dirs=None,
                  with_other_path_models: bool = True) -> list[Path]:
     """Validate one run; returns the paths written (run-folder validation.csv, report files)."""
@@ -221,6 +247,15 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     metrics = validate_curves(curves, references)
     summary = summarise(metrics[metrics["role"] == "validation"])
     notes = []
+    anatomy = None
+    if run.subject.meshes is not None and opt["paths.npz"] is not None:
+        from msk_pipeline.stages.anatomy import anatomical_checks
+        try:
+            anatomy = anatomical_checks(run, opt["paths.npz"])
+        except MskError as exc:
+            notes.append(f"anatomical checks not run: {exc}")
+        if anatomy is not None:
+            metrics = pd.concat([metrics, anatomy_rows(anatomy, run.config.movement.name)], ignore_index=True)
 
     emg_table_path = (Path(reference_dir) if reference_dir else DEFAULT_REFERENCE_DIR) / "emg" / \
         "seth2019_emg_by_elevation.csv"
@@ -264,6 +299,9 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     out_csv = metrics.sort_values(["role", "source", "quantity", "movement", "part", "line_id"], kind="stable")
     written = [folder.write_csv("validation.csv", out_csv, stage=STAGE, inputs=inputs,
                                 config_sha256=config_hash(run.config))]
+    for name, table in (anatomy or {}).items():
+        written.append(folder.write_csv(f"{name}.csv", table, stage=STAGE, inputs=inputs,
+                                        config_sha256=config_hash(run.config)))
     written.append(atomic_write_bytes(report_dir / "validation.csv", csv_bytes(out_csv)))
     for fig in figures:
         written.append(atomic_write_bytes(report_dir / "figures" / f"{fig.name}.png", fig.png))
@@ -283,6 +321,7 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
         inputs=input_table, summary=summary, metrics=out_csv, reproduction=_reproduction(metrics),
         references=refs_used, figures=figures, emg_comparison=emg_cmp, emg_onsets=onsets,
         reproduction_markdown=repro_md.read_text() if repro_md.exists() else None,
-        derived_parameters=opt["derived_parameters.csv"], sensitivity=sens, notes=notes)
+        derived_parameters=opt["derived_parameters.csv"], sensitivity=sens, notes=notes,
+        extra_tables={k: v for k, v in (anatomy or {}).items() if k != "anatomy_penetration"})
     written.append(atomic_write_text(report_dir / "report.html", render_report(content)))
     return written
