@@ -175,8 +175,14 @@ def test_internal_errors_are_one_line_with_exit_1(tmp_path, monkeypatch):
 
 
 # -- degenerate numerics: keep going, say so; --strict stops -------------------------------------
+#: The thesis reading of Step II at rest only (Section 7.2): several acromial origins then fall
+#: inside their torus circle as the arm rises.  (The default radius, recomputed at every pose,
+#: never has an attachment inside.)
+REST_RADIUS = {"model": "torus", "torus_radius": "rest"}
+
+
 def test_degenerate_numerics_are_warned_and_listed(tmp_path):
-    cfg = write_run(tmp_path)
+    cfg = write_run(tmp_path, paths=REST_RADIUS)
     res = invoke("simulate", cfg)
     assert res.exit_code == 0
     assert re.search(r"warning: simulate: attachment_inside_torus: \d+ case\(s\); first: \w+: attachment "
@@ -192,10 +198,13 @@ def test_degenerate_numerics_are_warned_and_listed(tmp_path):
     # and the simulation is complete: forces in every frame
     sim = pd.read_csv(tmp_path / "processed" / "t" / "simulation.csv")
     assert sim["force_n"].notna().all() and len(sim) == 10 * 12
+    # the per-pose radius (default) has no attachment inside its circle
+    res = invoke("simulate", write_run(tmp_path / "default"))
+    assert res.exit_code == 0 and "attachment_inside_torus" not in res.stderr
 
 
 def test_strict_turns_degenerate_numerics_into_an_error(tmp_path, fast_validate):
-    cfg = write_run(tmp_path)
+    cfg = write_run(tmp_path, paths=REST_RADIUS)
     res = invoke("--strict", "simulate", cfg)
     line = assert_user_error(res, "simulate:", "degenerate case(s) and --strict is set")
     assert "attachment inside its torus circle" in line

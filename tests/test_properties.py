@@ -222,9 +222,11 @@ def path_models(draw):
     torus_xy = np.array([draw(st.tuples(*[st.floats(min_value=-60.0, max_value=60.0)] * 2)) for _ in range(n)])
     torus = np.column_stack([torus_xy * 1e-3, np.full(n, base.gh_h[2])])
     special = draw(st.sampled_from(["none", "origin_in_plane", "insertion_on_axis", "tiny_radius",
-                                    "huge_radius"]))
+                                    "huge_radius", "origin_at_gh"]))
     if special == "origin_in_plane":
         origin[:, 1] = draw(st.sampled_from([0.0, 1e-9, -1e-9]))      # the torus plane is global y = 0
+    if special == "origin_at_gh":
+        origin[:] = 0.0          # the origin at the GH centre: at the torus height in every pose
     radius = np.maximum(np.abs(origin[:, 1]), 1e-4)
     if special == "insertion_on_axis":
         insertion[:, :2] = torus[:, :2]
@@ -249,13 +251,15 @@ def _euler_zxz(a, b, c):
 
 
 @settings(max_examples=120, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow])
-@given(path_models(), st.lists(rotations, min_size=1, max_size=3), st.booleans(), st.booleans())
-def test_paths_are_finite_and_never_shorter_than_the_via_point_bound(model, eulers, bulging, bone):
+@given(path_models(), st.lists(rotations, min_size=1, max_size=3), st.booleans(), st.booleans(),
+       st.sampled_from(["current", "rest"]))
+def test_paths_are_finite_and_never_shorter_than_the_via_point_bound(model, eulers, bulging, bone, radius):
     from msk_pipeline.core.model import A_REST
     from msk_pipeline.core.paths import compute_paths
 
     rot = np.stack([_euler_zxz(*e) @ A_REST for e in eulers])
-    res = compute_paths(model, rot, path_model="torus", bulging=bulging, bone_correction_on=bone, arc_points=5)
+    res = compute_paths(model, rot, path_model="torus", bulging=bulging, bone_correction_on=bone, arc_points=5,
+                        torus_radius=radius)
     for name in ("lengths", "action_point", "action_dir", "points", "tori_h", "k_bulge"):
         assert np.isfinite(getattr(res, name)).all(), f"{name} has NaN or inf"
     origin_h = model.to_humerus(model.origin_g, rot)                    # (F, n, 3)

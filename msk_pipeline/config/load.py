@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -134,7 +135,7 @@ def _strip(annotation):
         annotation = typing.get_args(annotation)[0]
     args = [a for a in (typing.get_args(annotation) or ()) if a is not type(None)]
     origin = typing.get_origin(annotation)
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+    if origin in (typing.Union, types.UnionType):
         models = [a for a in args if _is_model(_strip(a))]
         return _strip(models[0]) if models else (_strip(args[0]) if len(args) == 1 else annotation)
     return annotation
