@@ -27,6 +27,20 @@ def test_surface_distance_matches_trimesh_proximity():
     assert np.allclose(np.linalg.norm(cp - pts, axis=1), d)
 
 
+def test_subdivision_keeps_the_surface():
+    mesh = trimesh.creation.cylinder(radius=11.0, height=200.0, sections=24)   # slivers on the side
+    sub = att.subdivide_triangles(mesh.triangles, 2.0)
+    assert np.linalg.norm(sub - np.roll(sub, 1, axis=1), axis=2).max() <= 2.0 + 1e-9
+    area = 0.5 * np.linalg.norm(np.cross(sub[:, 1] - sub[:, 0], sub[:, 2] - sub[:, 0]), axis=1)
+    assert area.sum() == pytest.approx(mesh.area, rel=1e-12)
+    # every piece vertex lies on the original surface: a cap, or between the facets and the circle
+    v = sub.reshape(-1, 3)
+    r = np.linalg.norm(v[:, :2], axis=1)
+    on_cap = np.isclose(np.abs(v[:, 2]), 100.0) & (r <= 11.0 + 1e-9)
+    on_side = (r >= 11.0 * np.cos(np.pi / 24) - 1e-9) & (r <= 11.0 + 1e-9)
+    assert (on_cap | on_side).all()
+
+
 def test_within_is_exact_at_the_tolerance():
     bone = att.TriangleSoupDistance.of_mesh(trimesh.creation.box((10, 10, 10)), max_edge_mm=3.0)
     x = np.linspace(5.0, 7.0, 201)
@@ -45,13 +59,13 @@ def test_contact_area_of_two_boxes():
     assert nodes.points[:, 0].max() <= 11.0 + 0.25
 
 
-def test_surface_nodes_are_regular_and_keep_the_area():
-    tri = np.array([[[0, 0, 0], [40, 0, 0], [0, 3, 0]]], dtype=float)   # a sliver
-    sub = att.subdivide_triangles(tri, 1.0)
-    edges = np.linalg.norm(sub - np.roll(sub, 1, axis=1), axis=2)
-    assert edges.max() <= 1.0 + 1e-12
-    area = 0.5 * np.linalg.norm(np.cross(sub[:, 1] - sub[:, 0], sub[:, 2] - sub[:, 0]), axis=1)
-    assert area.sum() == pytest.approx(60.0) and np.allclose(area, area[0])
+def test_nodes_of_a_sliver_stay_few_and_keep_the_area():
+    sliver = np.array([[[0, 0, 0], [120, 0, 0], [0, 0.25, 0]]], dtype=float)
+    n = att.triangle_nodes(sliver, spacing_mm=1.0)
+    assert n.area == pytest.approx(15.0)
+    assert 120 <= len(n) <= 500                  # about one per mm along it, not one per mm squared
+    assert np.sum(n.areas[n.points[:, 0] < 60]) / 15.0 == \
+        pytest.approx(0.75, abs=0.02)            # the wide half holds 3/4 of the area
 
 
 # -- k-means ----------------------------------------------------------------------------------
@@ -104,11 +118,11 @@ def test_attachment_points_lie_on_the_area():
 # -- pairing ----------------------------------------------------------------------------------
 
 def _fan(n, rng):
-    """Origins on a wide arc above, tori on an arc in the plane z = 0, insertions on a short line below."""
+    """A fan: origins on a wide arc above, tori on an arc at z = 0, insertions on a short line below."""
     t = np.linspace(-1.0, 1.0, n)
     origins = np.c_[40 * np.sin(t), 40 * np.cos(t) - 30, np.full(n, 40.0)]
     tori = np.c_[30 * np.sin(t), 30 * np.cos(t) - 25, np.zeros(n)]
-    insertions = np.c_[10 + 0 * t, 6 * t, -140 + 3 * t]
+    insertions = np.c_[6 * t, 10 + 0 * t, -140 + 3 * t]
     return origins, tori, insertions, rng.permutation(n), rng.permutation(n)
 
 
@@ -170,12 +184,12 @@ def _toy_meshes():
     head = trimesh.creation.icosphere(subdivisions=4, radius=24.0)
     shaft = trimesh.creation.cylinder(radius=11.0, height=282.0, sections=48)
     shaft.apply_translation([0, 0, -141.0])
-    tuberosity = trimesh.creation.box(bounds=[[8, -6, -150], [16, 6, -110]])
+    tuberosity = trimesh.creation.box(bounds=[[8, -6, -140], [30, 6, -130.5]])   # a shelf
     humerus = trimesh.boolean.union([head, shaft, tuberosity])
     scapula = trimesh.creation.box(bounds=[[-60, -20, 40.5], [40, 20, 50]])      # an acromion roof
     clavicle = trimesh.creation.box(bounds=[[-100, 20, 30], [-40, 40, 45]])
     upper = trimesh.creation.box(bounds=[[27, -15, 20], [37, 15, 40]])
-    lower = trimesh.creation.box(bounds=[[16, -15, -150], [26, 15, -130]])
+    lower = trimesh.creation.box(bounds=[[16, -15, -130], [26, 15, -110]])
     muscle = trimesh.convex.convex_hull(np.r_[upper.vertices, lower.vertices])
     return {"humerus": humerus, "scapula": scapula, "clavicle": clavicle, "AC": muscle}
 
@@ -264,7 +278,7 @@ def test_toy_geometry_lands_where_it_was_built(toy_run):
     frames = pd.read_csv(f / "frames.csv").set_index(["name", "frame"])
     gh = frames.loc[("gh_center_humerus", "humerus"), ["x_mm", "y_mm", "z_mm"]].to_numpy(float)
     # the head centre is the scan origin; the COG 129 mm below it (306 / 2 - 24)
-    assert np.allclose(frames.loc[("gh_center", "scan"), ["x_mm", "y_mm", "z_mm"]].to_numpy(float), 0, atol=0.2)
+    assert np.allclose(frames.loc[("gh_center_scan", "scan"), ["x_mm", "y_mm", "z_mm"]].to_numpy(float), 0, atol=0.2)
     assert gh[2] == pytest.approx(-129.0, abs=0.5)
     # section 10 x 30 mm of the muscle: PCSA near 3 cm2 -> 3 lines
     assert pcsa.loc[0, "n_lines"] == len(lines) == 3
@@ -272,11 +286,11 @@ def test_toy_geometry_lands_where_it_was_built(toy_run):
     # origins on the muscle's top face, 40 mm above the GH centre, under the acromion roof
     assert np.allclose(lines["origin_y_mm"], 40.0, atol=0.6)
     assert lines["origin_x_mm"].between(27, 37).all()
-    # insertions on the tuberosity face x = 16, within its posterior extent, low on the shaft
+    # insertions on the muscle's bottom face resting on the shelf at z = -130
     ins_scan_z = -lines["insertion_z_mm"] + gh[2]            # humerus z is distal
-    assert lines["insertion_x_mm"].between(15.9, 17.1).all()
-    assert lines["insertion_y_mm"].between(-6.1, 6.1).all()
-    assert ins_scan_z.between(-150.1, -110).all()
+    assert lines["insertion_x_mm"].between(16, 26).all()
+    assert lines["insertion_y_mm"].between(-6.1, 6.1).all()  # within the shelf's extent
+    assert np.allclose(ins_scan_z, -130.0, atol=0.6)
     # lines numbered anterior -> posterior (global Z), torus k under origin k
     assert lines["origin_z_mm"].is_monotonic_increasing
     assert tori["y_mm"].is_monotonic_increasing                # humerus Y = global Z
@@ -284,3 +298,140 @@ def test_toy_geometry_lands_where_it_was_built(toy_run):
     assert np.allclose(tori["radius_mm"], lines["origin_y_mm"], atol=1e-6)  # Step II: height of origin
     # torus centres inside the muscle section, lateral of the head
     assert tori["x_mm"].between(25.4, 35.6).all()
+
+
+# -- round trip on the synthetic shoulder of msk_pipeline.mesh.synth ---------------------------
+
+@pytest.fixture(scope="module")
+def synthetic_round_trip(tmp_path_factory):
+    """The generator's clean solids (before segmentation defects) through the two stages.
+
+    Cleaning is not part of this round trip (test_clean_mesh.py covers it): the
+    solids are meshed at 2 mm, as clean-mesh would, and written as its output.
+    """
+    synth = pytest.importorskip("msk_pipeline.mesh.synth")
+    import yaml
+
+    from msk_pipeline.config import load_run_config, load_subject
+    from msk_pipeline.io.manifest import RunFolder
+    from msk_pipeline.io.meshes import mesh_bytes
+    from msk_pipeline.stages.attachments import run_attachments
+    from msk_pipeline.stages.tori import run_tori
+    from tests.conftest import CONFIGS
+
+    thesis = CONFIGS / "subjects" / "thesis_deltoid.yaml"
+    lines = synth.lines_from_subject(load_subject(thesis))
+    solids = synth.bone_solids(lines)
+    solids.update(synth.muscle_solids(lines)[0])
+    matrix = synth.scan_transform()
+    root = tmp_path_factory.mktemp("synthetic")
+    meshes = {}
+    for name, key in [("humerus", "humerus"), ("scapula", "scapula"), ("clavicle", "clavicle"),
+                      ("AC", "part_AC"), ("CL", "part_CL"), ("SC", "part_SC")]:
+        v, f = synth.to_arrays(solids[key], edge_mm=2.0)
+        meshes[name] = trimesh.Trimesh(v @ matrix[:3, :3].T + matrix[:3, 3], f, process=False)
+        meshes[name].export(root / f"{name}.ply")
+    subject = yaml.safe_load(thesis.read_text())
+    for muscle in subject["muscles"]:
+        for part in muscle["parts"]:
+            part.pop("lines")
+            part.pop("pcsa_cm2")
+    below_neck = {"frame": "humerus", "min_mm": [None, None, -100]}   # not the head (z_h ~ -130)
+    subject["meshes"] = {
+        "humerus": "humerus.ply", "scapula": "scapula.ply", "clavicle": "clavicle.ply",
+        "parts": {
+            "AC": {"mesh": "AC.ply", "insertion": {"bone": "humerus", "region": below_neck},
+                   "origin": {"bone": "scapula", "region": {"frame": "global", "min_mm": [-10, None, None]}}},
+            "CL": {"mesh": "CL.ply", "insertion": {"bone": "humerus", "region": below_neck},
+                   "origin": {"bone": "clavicle"}},
+            "SC": {"mesh": "SC.ply", "insertion": {"bone": "humerus", "region": below_neck},
+                   "origin": {"bone": "scapula", "region": {"frame": "global", "max_mm": [-15, None, None]}}},
+        }}
+    (root / "subject.yaml").write_text(yaml.safe_dump(subject))
+    (root / "run.yaml").write_text("name: syn\nsubject: subject.yaml\nmovement: {kind: abduction}\n"
+                                   "output: {root: out}\n")
+    run = load_run_config(root / "run.yaml")
+    folder = RunFolder(run.folder)
+    for name, m in meshes.items():
+        folder.write_bytes(f"meshes/{name}.ply", mesh_bytes(m), stage="clean-mesh")
+    run_attachments(run)
+    run_tori(run)
+    read = lambda n: pd.read_csv(run.folder / n)
+    return lines, matrix, {n: read(n) for n in ("attachments.csv", "tori.csv", "pcsa.csv", "frames.csv")}
+
+
+def test_round_trip_frames(synthetic_round_trip):
+    lines, matrix, t = synthetic_round_trip
+    fr = t["frames.csv"].set_index(["name", "frame"])
+    gh_scan = fr.loc[("gh_center_scan", "scan"), ["x_mm", "y_mm", "z_mm"]].to_numpy(float)
+    assert np.linalg.norm(gh_scan - matrix[:3, 3]) < 0.5           # the head sphere was built there
+
+
+def test_round_trip_lines_per_part_follow_table_8_1(synthetic_round_trip):
+    _, _, t = synthetic_round_trip
+    pcsa = t["pcsa.csv"].set_index("part")
+    assert pcsa["n_lines"].to_dict() == {"AC": 7, "CL": 3, "SC": 2}
+    # built with volume = PCSA x mean line length; the mid-line is within 10 % of that length
+    assert pcsa["pcsa_cm2"].to_numpy() == pytest.approx([6.78, 2.72, 1.85], rel=0.12)
+
+
+def test_round_trip_points_land_near_the_built_ones(synthetic_round_trip):
+    """Recovered points, matched one-to-one to the generator's lines, within stated distances (mm).
+
+    Frame-free comparison: origins relative to the GH centre in the global frame,
+    insertions and torus centres relative to the GH centre in the humerus frame
+    (the generator puts the COG 135.51 mm below the GH centre, the front end at half
+    the humerus length).  k-means centroids of contact areas are not the cap centres
+    the generator used, so the bounds are a few mm to two cm.
+    """
+    from scipy.optimize import linear_sum_assignment
+    from scipy.spatial.distance import cdist
+
+    lines, _, t = synthetic_round_trip
+    att_, tori = t["attachments.csv"], t["tori.csv"]
+    fr = t["frames.csv"].set_index(["name", "frame"])
+    gh = fr.loc[("gh_center_humerus", "humerus"), ["x_mm", "y_mm", "z_mm"]].to_numpy(float)
+    parts = np.array(lines.parts)
+    bounds = {"origin": 12.0, "insertion": 20.0, "torus": 20.0}
+    for part in ("AC", "CL", "SC"):
+        k = parts == part
+        built = {"origin": lines.origin_g[k], "insertion": lines.insertion_h[k] - lines.gh_h,
+                 "torus": lines.torus_h[k] - lines.gh_h}
+        a = att_[att_["part"] == part]
+        found = {"origin": a[["origin_x_mm", "origin_y_mm", "origin_z_mm"]].to_numpy(float),
+                 "insertion": a[["insertion_x_mm", "insertion_y_mm", "insertion_z_mm"]].to_numpy(float) - gh,
+                 "torus": tori.loc[tori["part"] == part, ["x_mm", "y_mm", "z_mm"]].to_numpy(float) - gh}
+        for what, bound in bounds.items():
+            d = cdist(found[what], built[what])
+            r, c = linear_sum_assignment(d)
+            assert d[r, c].max() < bound, (part, what, d[r, c].round(1))
+
+
+def test_toy_stage_inputs_are_listed_for_freshness(toy_run):
+    from msk_pipeline.io.manifest import RunFolder
+    from msk_pipeline.stages import attachments as st_att, tori as st_tori
+
+    (run, _), _ = toy_run[0][0], toy_run[1]
+    folder = RunFolder(run.folder)
+    for stage, outputs in ((st_att, ["attachments.csv", "pcsa.csv", "frames.csv", "frames.json"]),
+                           (st_tori, ["tori.csv", "bone_ellipse.csv"])):
+        inputs = {n: folder.hash_of(n) for n in stage.input_names(run)}
+        assert folder.is_fresh(outputs, inputs=inputs, config_sha256=stage.stage_config_hash(run))
+
+
+def test_empty_attachment_area_is_a_one_line_error_and_writes_nothing(toy_run):
+    from msk_pipeline.io.manifest import RunFolder
+    from msk_pipeline.io.meshes import mesh_bytes
+    from msk_pipeline.stages.attachments import run_attachments
+
+    (run, _), meshes = toy_run[0][0], toy_run[1]
+    subject = run.subject.set_params(**{"meshes.parts.AC.insertion.region.max_mm": [None, None, -500.0]})
+    bad = run.with_config(run.config.set_params(name="toy_bad"), subject=subject)
+    folder = RunFolder(bad.folder)
+    for name, m in meshes.items():
+        folder.write_bytes(f"meshes/{name}.ply", mesh_bytes(m), stage="clean-mesh")
+    with pytest.raises(MskError) as err:
+        run_attachments(bad)
+    assert "meshes.parts.AC.insertion" in str(err.value) and "empty" in str(err.value)
+    assert "\n" not in str(err.value)
+    assert not (bad.folder / "attachments.csv").exists() and not (bad.folder / "frames.json").exists()

@@ -2,9 +2,9 @@
 
 An attachment area is either a footprint mesh or the part of the muscle
 surface within a contact tolerance of a bone, inside a box region.  The area is
-covered by nodes about ``spacing_mm`` (1 mm) apart, evenly spread over each
-triangle and weighted by the area they stand for (the thesis uses the nodes of a
-regular 1 mm mesh, Section 8.2.2).
+cut into a ~``spacing_mm`` (1 mm) surface mesh; its nodes are the piece
+centroids, weighted by piece area (the thesis uses the nodes of a regular 1 mm
+mesh, Section 8.2.2).
 Weighted k-means (scikit-learn, fixed seed) gives one point per line; each
 point is projected onto the area surface.  Origins and insertions are paired
 by a minimum-total-distance assignment (no crossings for points in a plane),
@@ -27,7 +27,7 @@ from msk_pipeline.errors import MskError
 
 @dataclass(frozen=True)
 class SurfaceNodes:
-    """Nodes of a surface: points (N, 3), the area each stands for (N,), parent triangles (N, 3, 3)."""
+    """Nodes of a surface mesh: piece centroids (N, 3), piece areas (N,), pieces (N, 3, 3)."""
 
     points: np.ndarray
     areas: np.ndarray
@@ -50,88 +50,97 @@ class SurfaceNodes:
         return np.average(self.points, axis=0, weights=self.areas)
 
 
-def subdivide_triangles(triangles, max_edge: float) -> np.ndarray:
-    """Split triangles (N, 3, 3) at the midpoint of their longest edge until no edge exceeds ``max_edge``.
+def _strips(tri: np.ndarray, n: int) -> np.ndarray:
+    """Cut triangles (M, 3, 3) whose first edge is the shortest into n strips parallel to it."""
+    u, v, w = tri[:, 0], tri[:, 1], tri[:, 2]
+    f = (np.arange(n + 1) / n)[None, :, None]
+    L = w[:, None] + (u - w)[:, None] * f          # (M, n+1, 3) from w towards u
+    R = w[:, None] + (v - w)[:, None] * f          # from w towards v
+    # strip i is the quad L_i, L_i+1, R_i+1, R_i; the first strip is the triangle at w
+    first = np.stack([L[:, :-1], L[:, 1:], R[:, 1:]], axis=2)       # (M, n, 3, 3)
+    second = np.stack([L[:, :-1], R[:, 1:], R[:, :-1]], axis=2)[:, 1:]
+    return np.concatenate([first.reshape(-1, 3, 3), second.reshape(-1, 3, 3)])
 
-    Longest-edge bisection keeps the pieces well shaped and, unlike a uniform
-    split by the longest edge, does not over-refine slivers; the area is kept
-    exactly.  (The pieces need not be conforming: only their centroids and
-    areas are used.)
+
+def _barycentric_pattern(n: int) -> np.ndarray:
+    """Weights (n^2, 3, 3) cutting a triangle into n^2 similar ones (each edge in n parts)."""
+    tris = []
+    for i in range(n):
+        for j in range(n - i):
+            tris.append(((i, j), (i + 1, j), (i, j + 1)))
+            if j < n - i - 1:
+                tris.append(((i + 1, j), (i + 1, j + 1), (i, j + 1)))
+    return np.array([[[n - p - q, p, q] for p, q in t] for t in tris], dtype=float) / n
+
+
+def _edges(tri: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.roll(tri, -1, axis=1) - tri, axis=2)   # edge k: vertex k -> k+1
+
+
+def subdivide_triangles(triangles, max_edge: float) -> np.ndarray:
+    """Split triangles (N, 3, 3) so that no edge exceeds ``max_edge``; the surface is unchanged.
+
+    Slivers are first cut into strips parallel to their shortest edge, into
+    pieces about as long as they are wide (or ``max_edge``); then every piece
+    is cut regularly into ``n^2`` similar triangles, ``n = ceil(longest / max_edge)``.
+    So a sliver of length e gives about ``e / max_edge`` pieces, not its square.
+    The pieces need not be conforming.
 
     >>> t = np.array([[[0, 0, 0], [4, 0, 0], [0, 4, 0]]], dtype=float)
     >>> s = subdivide_triangles(t, 1.5)
     >>> bool(np.linalg.norm(s - np.roll(s, 1, axis=1), axis=2).max() <= 1.5), len(s)
-    (True, 32)
+    (True, 16)
+    >>> len(subdivide_triangles([[[0, 0, 0], [120, 0, 0], [0, 0.25, 0]]], 1.0)) < 300
+    True
     """
     tri = np.asarray(triangles, dtype=float).reshape(-1, 3, 3)
     if len(tri) == 0 or not np.isfinite(max_edge):
         return tri
-    done = []
-    while len(tri):
-        # edge k joins vertex k and vertex k+1
-        edge = np.linalg.norm(np.roll(tri, -1, axis=1) - tri, axis=2)
-        longest = edge.max(axis=1)
-        ok = longest <= max_edge
-        done.append(tri[ok])
-        tri, edge = tri[~ok], edge[~ok]
-        if not len(tri):
-            break
-        k = np.argmax(edge, axis=1)
-        idx = np.arange(len(tri))
-        a = tri[idx, k]
-        b = tri[idx, (k + 1) % 3]
-        c = tri[idx, (k + 2) % 3]
-        m = 0.5 * (a + b)
-        tri = np.concatenate([np.stack([a, m, c], axis=1), np.stack([m, b, c], axis=1)])
-    return np.concatenate(done)
-
-
-#: Plastic-number (R2) sequence constants: a deterministic, evenly spread point set in a square.
-_PHI2 = 1.32471795724474602596
-_R2 = np.array([1.0 / _PHI2, 1.0 / _PHI2 ** 2])
+    edge = _edges(tri)
+    width = np.maximum(edge.min(axis=1), max_edge)
+    n = np.ceil(1.1 * edge.max(axis=1) / width - 1e-9).astype(int)
+    thin = n > 2
+    if thin.any():
+        t, e = tri[thin], edge[thin]
+        k = np.argmin(e, axis=1)
+        t = t[np.arange(len(t))[:, None], (k[:, None] + np.arange(3)) % 3]   # shortest edge first
+        cut = np.concatenate([_strips(t[n[thin] == m], int(m)) for m in np.unique(n[thin])])
+        tri = np.concatenate([tri[~thin], cut])
+    m = np.maximum(1, np.ceil(_edges(tri).max(axis=1) / max_edge - 1e-9)).astype(int)
+    out = [tri[m == 1]]
+    for k in np.unique(m[m > 1]):
+        w = _barycentric_pattern(int(k))
+        out.append(np.einsum("pij,njd->npid", w, tri[m == k]).reshape(-1, 3, 3))
+    return np.concatenate(out)
 
 
 def triangle_nodes(triangles, *, spacing_mm: float = 1.0) -> SurfaceNodes:
-    """About one node per ``spacing_mm`` of surface, spread evenly over each triangle.
+    """Nodes of triangles (N, 3, 3) cut to pieces no longer than ``spacing_mm``.
 
-    A triangle of area A and longest edge e gets ``n = max(ceil(1.155 A / s^2),
-    ceil(e / s))`` nodes (the density of a regular triangular lattice of step s,
-    and at least one per s along slivers), placed by the R2 low-discrepancy
-    sequence mapped uniformly onto the triangle; each carries ``A / n``.  The
-    node's parent triangle is kept for projections.
+    The pieces (:func:`subdivide_triangles`) form a ~1 mm surface mesh of the
+    area; a node is a piece centroid, weighted by the piece area, and the piece
+    is kept for projections onto the area.
 
     >>> t = np.array([[[0, 0, 0], [10, 0, 0], [0, 10, 0]]], dtype=float)
     >>> n = triangle_nodes(t, spacing_mm=1.0)
-    >>> len(n), round(n.area, 9)
-    (58, 50.0)
+    >>> round(n.area, 9), bool(np.linalg.norm(n.triangles - n.points[:, None], axis=2).max() < 1.0)
+    (50.0, True)
     """
-    tri = np.asarray(triangles, dtype=float).reshape(-1, 3, 3)
+    tri = subdivide_triangles(triangles, spacing_mm)
     if len(tri) == 0:
         return SurfaceNodes(np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3, 3)))
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     keep = area > 0
-    tri, area = tri[keep], area[keep]
-    longest = np.linalg.norm(np.roll(tri, -1, axis=1) - tri, axis=2).max(axis=1)
-    s2 = spacing_mm * spacing_mm
-    n = np.maximum(np.ceil(1.1547 * area / s2 - 1e-9), np.ceil(longest / spacing_mm - 1e-9))
-    n = np.maximum(n, 1).astype(int)
-    owner = np.repeat(np.arange(len(tri)), n)
-    k = np.arange(len(owner)) - np.repeat(np.cumsum(n) - n, n)
-    uv = np.mod(0.5 + (k[:, None] + 1) * _R2, 1.0)
-    su = np.sqrt(uv[:, 0])
-    w = np.c_[1.0 - su, su * (1.0 - uv[:, 1]), su * uv[:, 1]]
-    parent = tri[owner]
-    pts = np.einsum("nk,nkd->nd", w, parent)
-    return SurfaceNodes(pts, (area / n)[owner], parent)
+    return SurfaceNodes(tri[keep].mean(axis=1), area[keep], tri[keep])
 
 
 def surface_nodes(mesh: trimesh.Trimesh, *, spacing_mm: float = 1.0, faces=None) -> SurfaceNodes:
-    """Nodes of (the ``faces`` subset of) ``mesh``, about one per ``spacing_mm``, see :func:`triangle_nodes`.
+    """Nodes of (the ``faces`` subset of) ``mesh`` on a ~``spacing_mm`` mesh, see :func:`triangle_nodes`.
 
     >>> import trimesh
     >>> n = surface_nodes(trimesh.creation.box((10, 10, 10)), spacing_mm=1.0)
-    >>> round(n.area, 6), bool(abs(len(n) - 1.155 * 600) < 60)
-    (600.0, True)
+    >>> round(n.area, 6)
+    600.0
     """
     tri = np.asarray(mesh.triangles)
     if faces is not None:
@@ -203,7 +212,7 @@ class TriangleSoupDistance:
         between get the exact test.
         """
         p = np.asarray(points, dtype=float).reshape(-1, 3)
-        cd, _ = self.tree.query(p, k=1)
+        cd, _ = self.tree.query(p, k=1, distance_upper_bound=tolerance_mm + self.reach)
         inside = cd <= tolerance_mm
         unsure = np.flatnonzero(~inside & (cd - self.reach <= tolerance_mm))
         if len(unsure):
@@ -216,13 +225,15 @@ def contact_nodes(muscle: trimesh.Trimesh, bone: TriangleSoupDistance, *, tolera
                   spacing_mm: float = 1.0) -> SurfaceNodes:
     """Nodes of the muscle surface within ``tolerance_mm`` of the bone surface.
 
-    Faces of the muscle that may come that close get nodes every ``spacing_mm``
-    (:func:`triangle_nodes`); a node counts when it is within the tolerance.
+    Faces of the muscle that may come that close are cut to ``spacing_mm``
+    pieces (:func:`triangle_nodes`); a piece counts when its centroid is within
+    the tolerance.
     """
     tri = np.asarray(muscle.triangles)
     cen = tri.mean(axis=1)
     reach = np.linalg.norm(tri - cen[:, None], axis=2).max(axis=1)
-    cd, _ = bone.tree.query(cen, k=1)     # surface distance >= cd - bone.reach
+    # the surface distance is at least cd - bone.reach; farther faces cannot touch
+    cd, _ = bone.tree.query(cen, k=1, distance_upper_bound=tolerance_mm + bone.reach + reach.max())
     nodes = triangle_nodes(tri[cd - bone.reach - reach <= tolerance_mm], spacing_mm=spacing_mm)
     if len(nodes) == 0:
         return nodes
@@ -285,8 +296,7 @@ def attachment_points(nodes: SurfaceNodes, n_lines: int, *, seed: int = 0, n_ini
                        "contact tolerance inside the region)")
     centres, _ = kmeans_centres(nodes.points, n_lines, weights=nodes.areas, seed=seed,
                                 n_init=n_init, what=what)
-    parents = np.unique(nodes.triangles.reshape(len(nodes), -1), axis=0).reshape(-1, 3, 3)
-    _, on_area = TriangleSoupDistance(parents, max_edge_mm=np.inf).query(centres)
+    _, on_area = TriangleSoupDistance(nodes.triangles, max_edge_mm=np.inf).query(centres)
     return on_area
 
 

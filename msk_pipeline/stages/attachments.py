@@ -6,7 +6,8 @@ scapula, clavicle, each part id, and optional footprints
 and writes, through :class:`~msk_pipeline.io.manifest.RunFolder`:
 
 * ``frames.csv``: name, frame, x_mm, y_mm, z_mm (gh_center_humerus and
-  humerus_top in the humerus frame; gh_center, humerus_cog, humerus_top in the scan frame);
+  humerus_top in the humerus frame; gh_center_scan, humerus_cog_scan and
+  humerus_top_scan in the scan frame; names are unique);
 * ``frames.json``: the same plus the 4x4 scan -> global and scan -> humerus transforms (mm);
 * ``pcsa.csv``: part, volume_cm3, length_mm, pcsa_cm2, n_lines;
 * ``attachments.csv``: line_id, part, origin_x/y/z_mm (global frame),
@@ -88,9 +89,9 @@ def mesh_parts(run) -> list:
 def frames_table(fr: ShoulderFrames) -> pd.DataFrame:
     rows = [("gh_center_humerus", "humerus", fr.gh_humerus_mm),
             ("humerus_top", "humerus", fr.humerus_top_humerus_mm),
-            ("gh_center", "scan", fr.gh_scan),
-            ("humerus_cog", "scan", fr.cog_scan),
-            ("humerus_top", "scan", fr.humerus_top_scan)]
+            ("gh_center_scan", "scan", fr.gh_scan),
+            ("humerus_cog_scan", "scan", fr.cog_scan),
+            ("humerus_top_scan", "scan", fr.humerus_top_scan)]
     return pd.DataFrame({"name": [r[0] for r in rows], "frame": [r[1] for r in rows],
                          "x_mm": [float(r[2][0]) for r in rows], "y_mm": [float(r[2][1]) for r in rows],
                          "z_mm": [float(r[2][2]) for r in rows]})
@@ -168,6 +169,18 @@ def compute_attachments(run, reader: MeshReader):
     return fr, pcsa, pd.DataFrame(line_rows)
 
 
+def input_names(run) -> list[str]:
+    """Run-folder artefacts the stage reads (for freshness checks: hash them with RunFolder.hash_of)."""
+    mc = run.subject.meshes
+    names = [mesh_name(b) for b in BONES]
+    for pid, spec in mc.parts.items():
+        names.append(mesh_name(pid))
+        for end in ("origin", "insertion"):
+            if getattr(spec, end).footprint is not None:
+                names.append(footprint_name(pid, end))
+    return sorted(set(names))
+
+
 def stage_config_hash(run) -> str:
     return config_hash({"meshes": run.subject.meshes.model_dump(mode="json"), "side": run.subject.side,
                         "parts": [[p.id, p.n_lines, p.pcsa_cm2] for p in run.subject.parts],
@@ -181,6 +194,7 @@ def run_attachments(run) -> list[Path]:
     folder = RunFolder(run.folder)
     reader = MeshReader(folder)
     fr, pcsa, lines = compute_attachments(run, reader)
+    assert set(reader.inputs) <= set(input_names(run))
     kw = dict(stage=STAGE, inputs=dict(reader.inputs), config_sha256=stage_config_hash(run))
     return [folder.write_text("frames.json", frames_json(fr), **kw),
             folder.write_csv("frames.csv", frames_table(fr), **kw),

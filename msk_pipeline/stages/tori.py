@@ -75,6 +75,18 @@ def compute_tori(run, reader: MeshReader):
     return pd.DataFrame(rows), ellipse
 
 
+def input_names(run) -> list[str]:
+    """Run-folder artefacts the stage reads (for freshness checks)."""
+    return sorted({"frames.json", "attachments.csv", mesh_name("humerus"),
+                   *(mesh_name(p) for p in run.subject.meshes.parts)})
+
+
+def stage_config_hash(run) -> str:
+    mc = run.subject.meshes
+    return config_hash({"grid_spacing_mm": mc.grid_spacing_mm, "kmeans_inits": mc.kmeans_inits,
+                        "seed": run.config.seed})
+
+
 def run_tori(run) -> list[Path]:
     """Run the stage; returns the artefacts written ([] for a subject without meshes)."""
     if run.subject.meshes is None:
@@ -82,9 +94,6 @@ def run_tori(run) -> list[Path]:
     folder = RunFolder(run.folder)
     reader = MeshReader(folder)
     tori, ellipse = compute_tori(run, reader)
-    mc = run.subject.meshes
-    cfg = config_hash({"grid_spacing_mm": mc.grid_spacing_mm, "kmeans_inits": mc.kmeans_inits,
-                       "seed": run.config.seed})
-    kw = dict(stage=STAGE, inputs=dict(reader.inputs), config_sha256=cfg)
+    kw = dict(stage=STAGE, inputs=dict(reader.inputs), config_sha256=stage_config_hash(run))
     return [folder.write_csv("tori.csv", tori, **kw),
             folder.write_csv("bone_ellipse.csv", ellipse, **kw)]
