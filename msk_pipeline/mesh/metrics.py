@@ -175,12 +175,45 @@ def distances_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
     return out
 
 
+def max_distance_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
+                            ignore_boundary: bool = False, seed: int = 0) -> float:
+    """Exact ``max(distances_to_surface(points, mesh))`` (NaNs left out), computed fast.
+
+    A KD-tree on the mesh vertices and dense surface samples gives an upper
+    bound of each point's distance; exact point-to-triangle distances are then
+    taken only for the points whose bound exceeds a threshold ``t``, lowering
+    ``t`` until their exact maximum is at least ``t`` (every other point is
+    then known to be closer).
+    """
+    from scipy.spatial import cKDTree
+
+    points = np.asarray(points, dtype=float)
+    if len(points) == 0:
+        return 0.0
+    dense, _ = trimesh.sample.sample_surface(mesh, int(min(4 * len(mesh.faces), 500_000)), seed=seed)
+    tree = cKDTree(np.concatenate([np.asarray(mesh.vertices, dtype=float), dense]))
+    bound, _ = tree.query(points, k=1)
+    order = np.argsort(-bound)
+    n = min(len(points), 2000)
+    best = -np.inf
+    done = 0
+    while True:
+        idx = order[done:n]
+        if len(idx):
+            d = distances_to_surface(points[idx], mesh, ignore_boundary=ignore_boundary)
+            if np.isfinite(d).any():
+                best = max(best, float(np.nanmax(d)))
+        done = n
+        if n >= len(points) or best >= bound[order[n]]:
+            return max(best, 0.0) if np.isfinite(best) else 0.0
+        n = min(len(points), 4 * n)
+
+
 def directed_hausdorff_mm(a: trimesh.Trimesh, b: trimesh.Trimesh, *, seed: int = 0,
                           ignore_boundary_of_b: bool = False, **sampling) -> float:
     """Largest distance from a point of surface ``a`` to surface ``b`` (sampled on ``a``)."""
-    d = distances_to_surface(sample_points(a, seed=seed, **sampling), b,
-                             ignore_boundary=ignore_boundary_of_b)
-    return float(np.nanmax(d)) if np.isfinite(d).any() else 0.0
+    return max_distance_to_surface(sample_points(a, seed=seed, **sampling), b,
+                                   ignore_boundary=ignore_boundary_of_b, seed=seed)
 
 
 def hausdorff_mm(a: trimesh.Trimesh, b: trimesh.Trimesh, *, seed: int = 0, **sampling) -> float:

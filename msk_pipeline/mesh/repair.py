@@ -14,13 +14,14 @@ libraries, in this order:
    also collapses the 0.01 mm slivers;
 5. repair holes, self-intersections and degeneracies (MeshFix via pymeshfix);
    open surfaces (attachment footprints) get only their small holes filled;
-6. isotropic remeshing to the target edge length (Botsch & Kobbelt 2004, as
-   implemented by gpytoolbox), projecting onto the repaired surface; closed
-   surfaces get a MeshFix pass after it;
-7. smooth without shrinking (Taubin lambda/mu filter, trimesh), closed surfaces
+6. smooth without shrinking (Taubin lambda/mu filter, trimesh), closed surfaces
    only; the number of passes is halved until the smoothing adds no
-   self-intersection (thin muscle borders);
-8. a last MeshFix pass on closed surfaces.
+   self-intersection (thin muscle borders) and moves no vertex by more than
+   half the Hausdorff budget (coarse meshes);
+7. split edges longer than 1.5 target edges (manifold3d ``refine_to_length``;
+   ``trimesh.remesh.subdivide_to_size`` for open surfaces): coarse input, and
+   flat regions that the decimation left coarse.  Splitting does not move the
+   surface.
 
 Then the guarantees are checked and a :class:`~msk_pipeline.errors.MeshError`
 naming the mesh and the failing check is raised when one fails: a closed
@@ -52,8 +53,9 @@ import trimesh
 
 from msk_pipeline.config.mesh import CleanMeshOptions
 from msk_pipeline.errors import MeshError
-from msk_pipeline.mesh.metrics import (count_self_intersections, distances_to_surface, edge_counts, face_components,
-                                       mesh_metrics, sample_points)
+from msk_pipeline.mesh.metrics import (count_self_intersections, directed_hausdorff_mm, edge_counts,
+                                       face_components,
+                                       mesh_metrics)
 
 #: Faces of an equilateral triangle of unit edge per unit area: 1 / (sqrt(3) / 4).
 _FACES_PER_AREA = 4.0 / np.sqrt(3.0)
@@ -62,8 +64,11 @@ _FACES_PER_AREA = 4.0 / np.sqrt(3.0)
 TAUBIN_LAMBDA = 0.5
 TAUBIN_NU = 0.52
 
-#: Iterations of the isotropic remeshing (step 6).
-REMESH_ITERATIONS = 10
+#: Faces thinner than this many target edges are counted as slivers (log only).
+SLIVER_FACTOR = 0.05
+
+#: Edges longer than this many target edges are split (step 7).
+MAX_EDGE_FACTOR = 1.5
 
 
 def _mesh(vertices, faces) -> trimesh.Trimesh:
@@ -92,6 +97,17 @@ def weld_and_drop(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, dict]:
     m.remove_unreferenced_vertices()
     return m, {"welded_vertices": int(welded), "degenerate_faces": int(degenerate),
                "duplicate_faces": int(duplicate)}
+
+
+def face_heights(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Smallest altitude of each face (2 area / longest edge), in mesh units.
+
+    >>> float(face_heights(trimesh.Trimesh([[0, 0, 0], [4, 0, 0], [0, 3, 0]], [[0, 1, 2]]))[0])
+    2.4
+    """
+    tri = np.asarray(mesh.triangles, dtype=float)
+    longest = np.linalg.norm(tri - np.roll(tri, -1, axis=1), axis=2).max(axis=1)
+    return np.divide(2.0 * mesh.area_faces, longest, out=np.zeros(len(tri)), where=longest > 0)
 
 
 def drop_specks(mesh: trimesh.Trimesh, *, fraction: float) -> tuple[trimesh.Trimesh, dict]:
@@ -199,38 +215,50 @@ def fill_small_holes(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, int]:
     return _mesh(v, f), int(filled)
 
 
-def smooth(mesh: trimesh.Trimesh, *, iterations: int) -> tuple[trimesh.Trimesh, int]:
-    """Taubin lambda/mu smoothing (``iterations`` pairs), halved until it adds no self-intersection.
+def smooth(mesh: trimesh.Trimesh, *, iterations: int, max_shift_mm: float = np.inf
+           ) -> tuple[trimesh.Trimesh, int]:
+    """Taubin lambda/mu smoothing with ``iterations`` pairs, halved until it is harmless.
 
-    On thin sheets (muscle borders) a strong smoothing can pull the two sides
-    through each other; MeshFix would then cut the region out.  Returns the
-    smoothed mesh and the number of pairs used (0: not smoothed).
+    Harmless: it adds no self-intersection (on thin sheets such as muscle
+    borders a strong smoothing pulls the two sides through each other) and
+    moves no vertex by more than ``max_shift_mm`` (coarse meshes, whose
+    vertices are far apart).  Returns the mesh and the number of pairs used
+    (0: not smoothed).
     """
     base = count_self_intersections(mesh)
+    v0 = np.asarray(mesh.vertices, dtype=float)
     n = int(iterations)
     while n > 0:
         out = mesh.copy()
         trimesh.smoothing.filter_taubin(out, lamb=TAUBIN_LAMBDA, nu=TAUBIN_NU, iterations=2 * n)
-        if count_self_intersections(out) <= max(base, 0):
+        shift = np.linalg.norm(np.asarray(out.vertices) - v0, axis=1).max()
+        if shift <= max_shift_mm and count_self_intersections(out) <= max(base, 0):
             return out, n
         n //= 2
     return mesh, 0
 
 
-def remesh_isotropic(mesh: trimesh.Trimesh, *, edge_mm: float, iterations: int = 10) -> trimesh.Trimesh:
-    """Isotropic remeshing to edges of about ``edge_mm`` (Botsch & Kobbelt 2004, gpytoolbox).
+def refine(mesh: trimesh.Trimesh, *, edge_mm: float, closed: bool) -> trimesh.Trimesh:
+    """Split long edges into pieces of about ``edge_mm`` without moving the surface.
 
-    Edges are split, collapsed and flipped and vertices relaxed tangentially,
-    each new vertex projected back onto the input surface; open borders stay put.
-    Very coarse input (edges many times the target) is first split so that the
-    projection has a surface to follow.
+    Closed surfaces: manifold3d ``refine_to_length`` (conforming, adds interior
+    vertices so that new edges are also about that long).  Open surfaces:
+    ``trimesh.remesh.subdivide_to_size``.
     """
-    import gpytoolbox
+    if closed:
+        import manifold3d
 
-    v = np.asarray(mesh.vertices, dtype=np.float64)
-    f = np.asarray(mesh.faces, dtype=np.int64)
-    v, f = gpytoolbox.remesh_botsch(v, f.astype(np.int32), i=int(iterations), h=float(edge_mm), project=True)
-    return _mesh(v, f)
+        solid = manifold3d.Manifold(manifold3d.Mesh64(
+            vert_properties=np.ascontiguousarray(mesh.vertices, dtype=np.float64),
+            tri_verts=np.ascontiguousarray(mesh.faces, dtype=np.uint64)))
+        if solid.status() == manifold3d.Error.NoError:
+            out = solid.refine_to_length(float(edge_mm)).to_mesh64()
+            return _mesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts))
+    v, f = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge=edge_mm,
+                                            max_iter=20)
+    out = _mesh(v, f)
+    out.merge_vertices()
+    return out
 
 
 def target_face_count(area_mm2: float, edge_mm: float) -> int:
@@ -240,6 +268,68 @@ def target_face_count(area_mm2: float, edge_mm: float) -> int:
     1000
     """
     return int(round(area_mm2 * _FACES_PER_AREA / edge_mm**2))
+
+
+def _resample_and_check(m, reference, *, ref_volume, target_edge_mm, closed, options, name, file,
+                        seed, steps, repair_first):
+    """Steps 4-7 and the guarantees; ``repair_first`` runs MeshFix before the decimation."""
+    n_target = max(target_face_count(reference.area, target_edge_mm), 20)
+    steps["sliver_faces"] = int((face_heights(m) < SLIVER_FACTOR * target_edge_mm).sum())
+    steps["strategy"] = "repair-then-decimate" if repair_first else "decimate-then-repair"
+    if closed and repair_first:
+        m = meshfix_closed(m)
+    # 4. decimation of meshes finer than the target (also collapses slivers and 0.01 mm faces)
+    if len(m.faces) > n_target:
+        m = decimate(m, n_faces=n_target, preserve_border=not closed)
+        steps["decimated_faces"] = int(len(m.faces))
+    # 5. repair
+    if closed:
+        m = meshfix_closed(m) if not repair_first else m
+    else:
+        m, steps["holes_filled"] = fill_small_holes(m)
+    if len(m.faces) == 0:
+        raise _fail(name, file, "repair", "MeshFix removed every face (the surface is beyond repair)")
+    # 6. smoothing without shrinking
+    if closed and options.smoothing_iterations:
+        m, steps["smoothing_iterations"] = smooth(m, iterations=options.smoothing_iterations,
+                                                  max_shift_mm=0.5 * options.max_hausdorff_mm)
+    # 7. split edges longer than the target (coarse input, flat regions left coarse by the
+    #    decimation); splitting does not move the surface
+    edges, _ = edge_counts(m.faces, len(m.vertices))
+    lengths = np.linalg.norm(m.vertices[edges[:, 0]] - m.vertices[edges[:, 1]], axis=1)
+    if len(lengths) and lengths.max() > MAX_EDGE_FACTOR * target_edge_mm:
+        m = refine(m, edge_mm=MAX_EDGE_FACTOR * target_edge_mm, closed=closed)
+        steps["refined_faces"] = int(len(m.faces))
+    if closed and m.volume < 0:
+        m.invert()
+    m = _mesh(m.vertices, m.faces)
+    after = mesh_metrics(m)
+
+    # guarantees
+    if closed:
+        if not after["watertight"]:
+            raise _fail(name, file, "watertight",
+                        f"{after['n_boundary_edges']} boundary and {after['n_nonmanifold_edges']} "
+                        "non-manifold edges after repair; expected a closed surface")
+        if not after["volume_mm3"] > 0:
+            raise _fail(name, file, "volume", "the repaired surface encloses no volume")
+        change = after["volume_mm3"] / ref_volume - 1.0
+        if abs(change) > options.max_volume_change:
+            raise _fail(name, file, "volume change",
+                        f"volume changed by {100 * change:+.2f} % ({ref_volume:.1f} -> "
+                        f"{after['volume_mm3']:.1f} mm3); expected at most "
+                        f"{100 * options.max_volume_change:.2f} %")
+    else:
+        change = float("nan")
+    h_in = directed_hausdorff_mm(reference, m, seed=seed)
+    h_out = directed_hausdorff_mm(m, reference, seed=seed, ignore_boundary_of_b=True)
+    hausdorff = max(h_in, h_out)
+    if hausdorff > options.max_hausdorff_mm:
+        raise _fail(name, file, "hausdorff",
+                    f"Hausdorff distance input-output is {hausdorff:.3f} mm (input->output "
+                    f"{h_in:.3f}, output->input {h_out:.3f}); expected at most "
+                    f"{options.max_hausdorff_mm:g} mm")
+    return m, after, float(change), hausdorff, h_in, h_out
 
 
 def clean_mesh(mesh: trimesh.Trimesh, *, target_edge_mm: float, closed: bool = True,
@@ -289,60 +379,17 @@ def clean_mesh(mesh: trimesh.Trimesh, *, target_edge_mm: float, closed: bool = T
     if closed and not ref_volume > 0:
         raise _fail(name, file, "volume", "the input encloses no volume; expected a closed surface")
 
-    n_target = max(target_face_count(reference.area, target_edge_mm), 20)
-    # 4. decimation of meshes finer than the target (also collapses slivers and 0.01 mm faces)
-    if len(m.faces) > n_target:
-        m = decimate(m, n_faces=n_target, preserve_border=not closed)
-        steps["decimated_faces"] = int(len(m.faces))
-    # 5. repair
-    if closed:
-        m = meshfix_closed(m)
-    else:
-        m, steps["holes_filled"] = fill_small_holes(m)
-    if len(m.faces) == 0:
-        raise _fail(name, file, "repair", "MeshFix removed every face (the surface is beyond repair)")
-    # 6. isotropic remeshing to the target edge (Botsch-Kobbelt, gpytoolbox), projected on the surface
-    m = remesh_isotropic(m, edge_mm=target_edge_mm, iterations=REMESH_ITERATIONS)
-    steps["remeshed_faces"] = int(len(m.faces))
-    if closed:
-        m = meshfix_closed(m)
-    # 7. smoothing without shrinking
-    if closed and options.smoothing_iterations:
-        m, steps["smoothing_iterations"] = smooth(m, iterations=options.smoothing_iterations)
-    # 8. last repair pass
-    if closed:
-        m = meshfix_closed(m)
-        if m.volume < 0:
-            m.invert()
-    m = _mesh(m.vertices, m.faces)
-    after = mesh_metrics(m)
-
-    # guarantees
-    if closed:
-        if not after["watertight"]:
-            raise _fail(name, file, "watertight",
-                        f"{after['n_boundary_edges']} boundary and {after['n_nonmanifold_edges']} "
-                        "non-manifold edges after repair; expected a closed surface")
-        if not after["volume_mm3"] > 0:
-            raise _fail(name, file, "volume", "the repaired surface encloses no volume")
-        change = after["volume_mm3"] / ref_volume - 1.0
-        if abs(change) > options.max_volume_change:
-            raise _fail(name, file, "volume change",
-                        f"volume changed by {100 * change:+.2f} % ({ref_volume:.1f} -> "
-                        f"{after['volume_mm3']:.1f} mm3); expected at most "
-                        f"{100 * options.max_volume_change:.2f} %")
-    else:
-        change = float("nan")
-    d_in = distances_to_surface(sample_points(reference, seed=seed), m)
-    d_out = distances_to_surface(sample_points(m, seed=seed), reference, ignore_boundary=True)
-    h_in = float(np.nanmax(d_in))
-    h_out = float(np.nanmax(d_out)) if np.isfinite(d_out).any() else 0.0
-    hausdorff = max(h_in, h_out)
-    if hausdorff > options.max_hausdorff_mm:
-        raise _fail(name, file, "hausdorff",
-                    f"Hausdorff distance input-output is {hausdorff:.3f} mm (input->output "
-                    f"{h_in:.3f}, output->input {h_out:.3f}); expected at most "
-                    f"{options.max_hausdorff_mm:g} mm")
+    attempts = (False, True) if closed else (False,)
+    for k, repair_first in enumerate(attempts):
+        try:
+            m_out, after, change, hausdorff, h_in, h_out = _resample_and_check(
+                m, reference, ref_volume=ref_volume, target_edge_mm=target_edge_mm, closed=closed,
+                options=options, name=name, file=file, seed=seed, steps=steps, repair_first=repair_first)
+            break
+        except MeshError:
+            if k == len(attempts) - 1:
+                raise
+    m = m_out
     m.metadata["name"] = name
     log = {"name": name, "closed": closed, "target_edge_mm": float(target_edge_mm),
            "before": before, "after": after, "steps": steps,

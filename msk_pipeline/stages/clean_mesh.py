@@ -1,0 +1,91 @@
+"""Stage ``clean-mesh``: the HyperMesh step of thesis Section 8.2.1 on every mesh of a subject.
+
+Reads every mesh named by ``subject.meshes`` (paths relative to the subject
+file, unit ``meshes.unit``), cleans it with
+:func:`msk_pipeline.mesh.repair.clean_mesh` (bones and muscle envelopes as
+closed surfaces at ``clean.bone_edge_mm`` / ``clean.muscle_edge_mm``,
+attachment footprints as open surfaces at ``clean.footprint_edge_mm``) and
+writes, through :class:`~msk_pipeline.io.manifest.RunFolder`:
+
+* ``meshes/<name>.ply``: the cleaned mesh, scan frame, millimetres (names:
+  ``humerus``, ``scapula``, ``clavicle``, each part id, and
+  ``<part>_origin_footprint`` / ``<part>_insertion_footprint``);
+* ``mesh_report.csv``: one row per mesh and state (``raw``, ``clean``) with the
+  metrics of :func:`msk_pipeline.mesh.metrics.mesh_metrics` (units in the
+  column names), plus ``volume_change`` and ``hausdorff_mm`` on the clean rows.
+
+Nothing is written for a mesh until every mesh is clean: a mesh that cannot be
+repaired stops the stage with a :class:`~msk_pipeline.errors.MeshError`
+naming it and the failed check, and leaves the previous artefacts.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from msk_pipeline.io.atomic import sha256_file
+from msk_pipeline.io.manifest import RunFolder, config_hash
+from msk_pipeline.io.meshes import load_mesh, mesh_bytes
+from msk_pipeline.mesh.metrics import METRIC_KEYS
+from msk_pipeline.mesh.repair import clean_mesh
+
+STAGE = "clean-mesh"
+REPORT = "mesh_report.csv"
+
+
+def mesh_jobs(meshes) -> list[dict]:
+    """What to clean: ``[{name, file, kind, closed, edge_mm}]`` for a ``MeshSubjectConfig``.
+
+    ``kind`` is bone, muscle or footprint; footprints are open surfaces.
+    """
+    opts = meshes.clean
+    jobs = [{"name": b, "file": getattr(meshes, b), "kind": "bone", "closed": True,
+             "edge_mm": opts.bone_edge_mm} for b in ("humerus", "scapula", "clavicle")]
+    for pid, spec in meshes.parts.items():
+        jobs.append({"name": pid, "file": spec.mesh, "kind": "muscle", "closed": True,
+                     "edge_mm": opts.muscle_edge_mm})
+        for end in ("origin", "insertion"):
+            footprint = getattr(spec, end).footprint
+            if footprint:
+                jobs.append({"name": f"{pid}_{end}_footprint", "file": footprint, "kind": "footprint",
+                             "closed": False, "edge_mm": opts.footprint_edge_mm})
+    return jobs
+
+
+def _row(job: dict, state: str, metrics: dict, **extra) -> dict:
+    row = {"mesh": job["name"], "kind": job["kind"], "state": state}
+    row.update({k: metrics[k] for k in METRIC_KEYS})
+    row["watertight"] = bool(row["watertight"])
+    row.update({"volume_change": float("nan"), "hausdorff_mm": float("nan")})
+    row.update(extra)
+    return row
+
+
+def run_clean_mesh(run) -> list[Path]:
+    """Clean every mesh of ``run.subject.meshes``; return the paths written ([] without meshes)."""
+    meshes = run.subject.meshes
+    if meshes is None:
+        return []
+    folder = RunFolder(run.folder)
+    cfg = config_hash({"unit": meshes.unit, "clean": meshes.clean.model_dump(mode="json")})
+    cleaned, rows, inputs = [], [], {}
+    for job in mesh_jobs(meshes):
+        path = run.subject_file(job["file"])
+        raw = load_mesh(path, unit=meshes.unit, name=job["name"])
+        digest = sha256_file(path)
+        inputs[job["file"]] = digest
+        mesh, log = clean_mesh(raw, target_edge_mm=job["edge_mm"], closed=job["closed"],
+                               options=meshes.clean, name=job["name"], file=str(path), seed=run.config.seed)
+        rows.append(_row(job, "raw", log["before"]))
+        rows.append(_row(job, "clean", log["after"], volume_change=log["volume_change"],
+                         hausdorff_mm=log["hausdorff_mm"]))
+        cleaned.append((job, mesh, digest))
+    written = []
+    for job, mesh, digest in cleaned:
+        written.append(folder.write_bytes(f"meshes/{job['name']}.ply", mesh_bytes(mesh), stage=STAGE,
+                                          inputs={job["file"]: digest}, config_sha256=cfg))
+    written.append(folder.write_csv(REPORT, pd.DataFrame(rows), stage=STAGE, inputs=inputs,
+                                    config_sha256=cfg))
+    return written
