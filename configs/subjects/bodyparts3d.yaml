@@ -46,6 +46,10 @@ meshes:
     # long axis (the thesis rest pose: arm hanging, bone frames parallel to global); the
     # atlas humerus is about 9 deg off the scan Z axis, so lateral is made perpendicular to it.
     lateral: [-1, 0, 0]
+  clean:
+    # The atlas clavicular part has genus 26 and 79 self-intersecting faces (decimation
+    # artefacts, PROVENANCE.md); MeshFix moves its surface by 5-7 mm to remove them.
+    max_hausdorff_mm_by_mesh: {CL: 8.0}
   lines_per_cm2: 1.0
   grid_spacing_mm: 1.0
   kmeans_inits: 10

@@ -60,6 +60,14 @@ class CleanMeshOptions(Model):
     smoothing_iterations: int = Field(default=10, ge=0)
     max_hausdorff_mm: float = Field(default=1.0, gt=0)
     max_volume_change: float = Field(default=0.02, gt=0, lt=1)
+    max_hausdorff_mm_by_mesh: dict[str, float] = Field(
+        default_factory=dict, description="per-mesh override of max_hausdorff_mm (mesh name -> mm), for a "
+                                          "mesh whose repair must move its surface further (say why)")
+
+    def for_mesh(self, name: str) -> "CleanMeshOptions":
+        """The options of one mesh, with its Hausdorff override applied."""
+        limit = self.max_hausdorff_mm_by_mesh.get(name)
+        return self if limit is None else self.model_copy(update={"max_hausdorff_mm": float(limit)})
 
 
 class FrameOverrides(Model):

@@ -77,7 +77,7 @@ def run_clean_mesh(run) -> list[Path]:
         digest = sha256_file(path)
         inputs[job["file"]] = digest
         mesh, log = clean_mesh(raw, target_edge_mm=job["edge_mm"], closed=job["closed"],
-                               options=meshes.clean, name=job["name"], file=str(path), seed=run.config.seed)
+                               options=meshes.clean.for_mesh(job["name"]), name=job["name"], file=str(path), seed=run.config.seed)
         rows.append(_row(job, "raw", log["before"]))
         rows.append(_row(job, "clean", log["after"], volume_change=log["volume_change"],
                          hausdorff_mm=log["hausdorff_mm"]))

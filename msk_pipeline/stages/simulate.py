@@ -255,7 +255,7 @@ def stage_config_hash(run: Run) -> str:
 
 def run_simulate(run: Run) -> tuple[list, Diagnostics]:
     """Write the simulation artefacts of ``run``; returns the paths written and the diagnostics."""
-    result = simulate_in_memory(run)
+    result = simulate_in_memory(run, with_points=True)
     tables = simulation_tables(result)
     folder = RunFolder(run.folder)
     kw = {"stage": STAGE, "inputs": input_hashes(run), "config_sha256": stage_config_hash(run)}
