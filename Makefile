@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
-SYNTH  := data/raw/synthetic_shoulder/.complete
+SYNTH  := data/raw/synthetic_shoulder/ground_truth.json
 RUNS   := abduction flexion
 THESIS := thesis_abduction thesis_flexion thesis_abduction_literal thesis_flexion_literal
 PYTEST_ARGS ?=
@@ -28,6 +28,7 @@ synth: $(SYNTH)
 ## The main job: the pipeline on the bundled subject, both movements, with reports.
 run: $(STAMP) $(SYNTH)
 	for r in $(RUNS) $(THESIS); do $(BIN)/msk run configs/$$r.yaml || exit 1; done
+	$(BIN)/python scripts/compare_synthetic.py --run abduction
 	$(BIN)/python scripts/make_reproduction.py
 
 ## The test suite (what CI runs).
