@@ -5,8 +5,9 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 SYNTH  := data/raw/synthetic_shoulder/ground_truth.json
 RUNS   := abduction flexion
-THESIS := thesis_abduction thesis_flexion thesis_abduction_literal thesis_flexion_literal
-PYTEST_ARGS ?=
+THESIS := thesis_abduction thesis_flexion thesis_abduction_literal thesis_flexion_literal \
+          thesis_abduction_axis thesis_flexion_axis
+PYTEST_ARGS ?= -n 2
 
 .PHONY: all setup run test bench reproduce synth browser docs clean
 

@@ -22,8 +22,8 @@ PROCESSED = ROOT / "data" / "processed"
 TABLE_8_5 = {  # kg m^2 (Table 8.5; its header says kg/m^2)
     "skin": (0.0084, 0.0094, 0.0028), "soft_tissue": (0.0156, 0.0169, 0.0025), "bone": (0.0014, 0.0014, 1.6e-5)}
 TABLE_8_7 = {  # derived rows of Table 8.7, per part
-    "c_short": {"AC": 0.287, "CL": 0.256, "SC": 0.256}, "c_leng": {"AC": 0.089, "CL": 0.082, "SC": 0.082},
-    "v_max": {"AC": 0.619, "CL": 0.504, "SC": 0.704}, "k_de": {"AC": 230.98, "CL": 196.86, "SC": 44.78}}
+    "C_short": {"AC": 0.287, "CL": 0.256, "SC": 0.256}, "C_leng": {"AC": 0.089, "CL": 0.082, "SC": 0.082},
+    "v_max": {"AC": 0.619, "CL": 0.504, "SC": 0.704}, "k_DE": {"AC": 230.98, "CL": 196.86, "SC": 44.78}}
 TABLE_9_1 = {"AC": (43.90, 90.0), "CL": (36.60, 82.6), "SC": (9.80e-4, 1e-4)}    # flexion, present study
 TABLE_9_2 = {"AC": (197.6, 26.9), "CL": (211.15, 18.55), "SC": (221.2, 0.1)}
 AGONISTS = {"abduction": {"AC1", "AC2", "AC3", "AC4", "AC5", "AC6", "AC7", "CL2", "SC2"},
@@ -66,7 +66,9 @@ def section_hill(lines: list[str], derived: pd.DataFrame) -> None:
             g = d.get((name, part), np.nan)
             rows.append([name, part, f"{g:.4g}", f"{r:g}", f"{100 * (g - r) / r:+.2f} %"])
     lines.append(table(rows, ["parameter", "part", "computed", "Table 8.7", "difference"]))
-    lines.append("")
+    lines.append("\nThe scapular k_DE of Table 8.7 (44.78 N s/m) is Eq. 8.7 with the clavicular L_opt "
+                 "(0.1935 m); with the scapular part's own L_opt (0.191 m) the equation gives the value above "
+                 "(docs/interpretation.md).\n")
 
 
 def section_lengths(lines: list[str]) -> None:
@@ -102,11 +104,12 @@ def section_roles(lines: list[str]) -> None:
 
 def section_forces(lines: list[str]) -> None:
     lines.append("## Muscle forces (Section 8.6, Table 9.1)\n")
-    for run in ("thesis_abduction", "thesis_flexion"):
+    for run in ("thesis_abduction", "thesis_flexion", "thesis_abduction_axis", "thesis_flexion_axis"):
         sim = load(run, "simulation.csv")
         if sim is None:
             continue
-        lines.append(f"### {run}\n")
+        enforce = "only the moment about the movement axis" if run.endswith("_axis") else "all three moment components"
+        lines.append(f"### {run} ({enforce} enforced)\n")
         rows = []
         for lid, g in sim.groupby("line_id", sort=False):
             i = g["force_n"].idxmax()
@@ -121,7 +124,7 @@ def section_forces(lines: list[str]) -> None:
             f"{p} peak {per_frame[p].max():.1f} N at {per_frame[p].idxmax():g}°" for p in per_frame.columns))
         need = reserve[reserve > 1e-6]
         lines.append(f"\nReserve torques: {'none' if need.empty else f'{len(need)} frame(s), {need.index.min():g}-{need.index.max():g}°, peak {need.max():.3g} N m'}.\n")
-        if run == "thesis_flexion":
+        if run.startswith("thesis_flexion"):
             rows = []
             for part, (f_ref, a_ref) in TABLE_9_1.items():
                 g = sim[sim["part"] == part]
@@ -134,6 +137,21 @@ def section_forces(lines: list[str]) -> None:
                  "near 5 N around 60°, the scapular part below 1 N (0.23 N near 20°), the clavicular part "
                  "about 8 N near 60° with CL1 and CL3 inactive; for flexion: the clavicular part the most "
                  "active (about 45 N near 82°), AC4 and AC6 comparable.\n")
+    lines.append("### Why the forces differ from the thesis's\n")
+    lines.append(
+        "- The line roles agree (above), but the force sharing does not. With all three moment components "
+        "enforced (Eq. 8.1 as printed) the optimiser must also balance the moments about the antero-posterior "
+        "and long axes, which the deltoid alone cannot do over most of flexion: it recruits lines for the "
+        "off-axis components (CL1 and SC1 early in flexion) and still needs reserve torques. The thesis does "
+        "not report reserves, so it probably balanced only part of the moment; the runs `*_axis` enforce the "
+        "movement axis only.\n"
+        "- The thesis gives no movement duration; the dynamic part of the required moment depends on it "
+        "(2 s, minimum jerk here).\n"
+        "- Passive forces: with Table 8.7's L_ofib (shorter than every rest length of this model) the passive "
+        "element alone exceeds the thesis's forces by an order of magnitude, so the slack length is each "
+        "line's rest length here (`dynamics.passive_slack`).\n"
+        "- Capacity: the active force is bounded by F_max F_L F_v of the line's share (F_max / n_lines), "
+        "not by the part's F_max as Eq. 8.1 prints.\n")
 
 
 def main() -> None:

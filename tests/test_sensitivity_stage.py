@@ -78,7 +78,7 @@ def test_bad_target_is_a_config_error_naming_the_field(tmp_path):
 
 def test_yaml_section_drives_the_stage(tmp_path):
     if "sensitivity" not in RunConfig.model_fields:
-        pytest.skip("RunConfig has no 'sensitivity' field yet (the lead adds it)")
+        pytest.skip("RunConfig has no 'sensitivity' field")
     run = make_run(tmp_path, sensitivity="""\
         movements: [flexion]
         summary: mean
