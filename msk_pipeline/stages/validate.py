@@ -198,6 +198,23 @@ def _reproduction(metrics: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index(drop=True)
 
 
+def emg_rows(cmp: pd.DataFrame) -> pd.DataFrame:
+    """Rows of validation.csv from the EMG comparison (Section 9.5): Pearson r and onsets per part."""
+    rows = []
+    for r in cmp[cmp["line_id"].isna() | (cmp["line_id"] == "")].itertuples() if "line_id" in cmp else []:
+        for quantity, value in (("emg_pearson_r_force", r.pearson_r_force),
+                                ("emg_pearson_r_activation", r.pearson_r_activation)):
+            rows.append({"source": "seth2019_emg", "role": "validation", "movement": r.movement, "part": r.part,
+                         "line_id": "", "quantity": quantity, "units": "-", "model_value": value,
+                         "n_points": r.n_bins, "fraction_inside": r.onoff_agreement,
+                         "peak_angle_model_deg": r.onset_force_deg, "peak_angle_ref_deg": r.onset_emg_deg,
+                         "verdict": "agrees" if value >= 0.7 else "partly" if value >= 0.3 else "disagrees",
+                         "caveat": "Pearson r of the normalised part force (or activation) and the normalised "
+                                   "EMG envelope over elevation; fraction_inside = on/off agreement; peak_angle_* "
+                                   "= onset angles (model, EMG); Seth et al. 2019, CC BY 4.0"})
+    return pd.DataFrame(rows)
+
+
 def anatomy_rows(anatomy: dict, movement: str) -> pd.DataFrame:
     """Rows of validation.csv from the anatomical checks (role ``anatomy``)."""
     rows = []
@@ -279,6 +296,9 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
                 (onsets["muscle"] == "MD") & (onsets["movement"] == "abduction"), E.WICKHAM_2010_MD_ONSET_S, np.nan)
     elif sim is None:
         notes.append("simulation.csv missing: forces and the EMG comparison are not validated")
+
+    if emg_cmp is not None and not emg_cmp.empty:
+        metrics = pd.concat([metrics, emg_rows(emg_cmp)], ignore_index=True)
 
     others = None
     if with_other_path_models:
