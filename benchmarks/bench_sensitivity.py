@@ -1,4 +1,4 @@
-"""Benchmark of the sensitivity stage on the thesis subject (configs/abduction.yaml).
+"""Benchmark of the sensitivity stage on the thesis subject (configs/thesis_abduction.yaml).
 
 * ``sensitivity_oat_400_s``: the thesis OAT study, 4 inputs x 50 draws x 2 movements
   (402 evaluations with the two baselines), 1 deg frames, all local cores, no plots;
@@ -33,7 +33,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--jobs", type=int, default=None, help="local processes (default: all cores)")
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address")
-    ap.add_argument("--config", default=str(ROOT / "configs" / "abduction.yaml"))
+    ap.add_argument("--config", default=str(ROOT / "configs" / "thesis_abduction.yaml"))
     args = ap.parse_args()
 
     base = load_run_config(args.config)
