@@ -29,6 +29,7 @@ synth: $(SYNTH)
 ## The main job: the pipeline on the bundled subject, both movements, with reports.
 run: $(STAMP) $(SYNTH)
 	for r in $(RUNS) $(THESIS); do $(BIN)/msk run configs/$$r.yaml || exit 1; done
+	$(BIN)/msk sensitivity configs/thesis_abduction.yaml
 	$(BIN)/python scripts/compare_synthetic.py --run abduction
 	$(BIN)/python scripts/make_reproduction.py
 
@@ -49,6 +50,8 @@ bench: $(STAMP) $(SYNTH)
 ## Regenerate every report and the reproduction document from scratch.
 reproduce: $(STAMP) $(SYNTH)
 	for r in $(RUNS) $(THESIS); do $(BIN)/msk run --force configs/$$r.yaml || exit 1; done
+	$(BIN)/msk sensitivity --no-resume configs/thesis_abduction.yaml
+	$(BIN)/msk sensitivity --no-resume configs/abduction.yaml
 	$(BIN)/python scripts/fit_origin_offset.py
 	$(BIN)/python scripts/make_reproduction.py
 

@@ -204,10 +204,19 @@ for _stage in STAGES:
 def sensitivity_command(ctx: Context, config, jobs, scheduler, no_resume):
     """One-at-a-time (thesis Table 9.3), Sobol and Morris sensitivity of the line forces.
 
-    Writes sensitivity_oat.csv, sensitivity_sobol.csv, sensitivity_morris.csv and plots.
+    Writes sensitivity_oat.csv, sensitivity_sobol.csv, sensitivity_morris.csv and plots, then
+    refreshes the run's report (its Sensitivity section) when the run has been simulated.
     CONFIG is a run config (YAML) with an optional `sensitivity:` section.
     """
     _guard(ctx, _execute, ctx, config, ["sensitivity"], jobs=jobs, scheduler=scheduler, resume=not no_resume)
+    _guard(ctx, _refresh_report, ctx, config)
+
+
+def _refresh_report(ctx: Context, config: str) -> None:
+    from msk_pipeline.config.load import load_run_config
+
+    if (load_run_config(config).folder / "lengths.csv").exists():
+        _execute(ctx, config, ["validate"])
 
 
 @cli.command("run")

@@ -26,6 +26,13 @@ TABLE_8_7 = {  # derived rows of Table 8.7, per part
     "v_max": {"AC": 0.619, "CL": 0.504, "SC": 0.704}, "k_DE": {"AC": 230.98, "CL": 196.86, "SC": 44.78}}
 TABLE_9_1 = {"AC": (43.90, 90.0), "CL": (36.60, 82.6), "SC": (9.80e-4, 1e-4)}    # flexion, present study
 TABLE_9_2 = {"AC": (197.6, 26.9), "CL": (211.15, 18.55), "SC": (221.2, 0.1)}
+TABLE_9_3 = {  # mean %, SD % per line: mass, insertion position, ellipse dimensions, torus position; None = NS
+    "AC1": (2.70, 0.09, 0.44, 0.04, 4.09, 0.88, 4.36, 0.60), "AC2": (3.80, 0.53, 1.85, 0.01, 3.85, 0.66, 4.28, 0.40),
+    "AC3": (2.90, 0.14, 0.63, 0.01, 4.93, 0.86, 3.99, 0.31), "AC4": (3.80, 0.51, 1.91, 0.06, 3.89, 0.67, 4.39, 0.38),
+    "AC5": (2.70, 0.16, 0.63, 0.18, 4.87, 0.86, 4.52, 0.64), "AC6": (4.80, 0.84, 2.79, 0.01, 3.55, 0.60, 4.29, 0.02),
+    "AC7": (3.20, 0.32, 1.30, 0.04, 4.39, 0.74, 4.35, 0.48), "CL1": None,
+    "CL2": (3.90, 0.61, 1.99, 0.07, 3.72, 0.67, 3.41, 0.19), "CL3": None, "SC1": None, "SC2": None}
+OAT_PARAMETERS = ("mass", "insertion_z", "ellipse_ab", "torus_z")
 AGONISTS = {"abduction": {"AC1", "AC2", "AC3", "AC4", "AC5", "AC6", "AC7", "CL2", "SC2"},
             "flexion": {"CL1", "CL2", "CL3", "AC4", "AC6"}}
 
@@ -154,6 +161,29 @@ def section_forces(lines: list[str]) -> None:
         "not by the part's F_max as Eq. 8.1 prints.\n")
 
 
+def section_sensitivity(lines: list[str]) -> None:
+    oat = load("thesis_abduction", "sensitivity_oat.csv")
+    if oat is None:
+        return
+    lines.append("## One-at-a-time sensitivity (Table 9.3)\n")
+    lines.append("50 draws of ±0.1-5 % per input, percentage change of each line's peak force in abduction "
+                 "(mean ± SD of |change|); the thesis's value in brackets, NS = not significant.\n")
+    sel = oat[(oat["movement"] == "abduction") & (oat["summary"] == "peak") & (oat["force"] == "total")]
+    rows = []
+    for lid, g in sel.groupby("line_id", sort=False):
+        g = g.set_index("parameter")
+        ref = TABLE_9_3.get(lid)
+        cells = [lid]
+        for k, par in enumerate(OAT_PARAMETERS):
+            r = g.loc[par]
+            ours = f"{r['mean_pct']:.2f} ± {r['sd_pct']:.2f}" if r["significant"] else "NS"
+            theirs = "NS" if ref is None else f"{ref[2 * k]:.2f} ± {ref[2 * k + 1]:.2f}"
+            cells.append(f"{ours} ({theirs})")
+        rows.append(cells)
+    lines.append(table(rows, ["line", "mass", "insertion position", "ellipse dimensions", "torus position"]))
+    lines.append("")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default=str(ROOT / "docs" / "reproduction.md"))
@@ -168,6 +198,7 @@ def main() -> None:
     section_lengths(lines)
     section_roles(lines)
     section_forces(lines)
+    section_sensitivity(lines)
     Path(args.out).write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {args.out}")
 

@@ -118,7 +118,11 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
     elif path_model == "torus":
         centres = np.broadcast_to(model.torus_h, origin_h.shape)
         if torus_radius == "current":
-            radius = np.abs(origin_h[..., 2] - model.torus_h[:, 2])
+            # Step II at this pose, scaled by the model's radius over Step II at rest (1 unless
+            # a radius was given explicitly), so an explicit radius keeps its effect
+            rest_dz = np.abs((model.origin_g @ A_REST + model.gh_h)[:, 2] - model.torus_h[:, 2])
+            scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=rest_dz > 0)
+            radius = np.abs(origin_h[..., 2] - model.torus_h[:, 2]) * scale
         elif torus_radius == "rest":
             radius = np.broadcast_to(model.torus_radius, origin_h.shape[:2])
         else:

@@ -222,6 +222,9 @@ def run_sensitivity(run: Run, *, jobs: int | None = None, scheduler: Any = None,
     can when evaluations failed that the global analyses need.
     """
     cfg = config or sensitivity_config(run)
+    # a mesh subject is studied through the tables its front-end stages derived (attachments, tori)
+    from msk_pipeline.stages.model_build import tables_subject
+    run = run.with_config(run.config, tables_subject(run))
     ex = cfg.execution
     jobs = ex.jobs if jobs is None else jobs
     scheduler = ex.scheduler if scheduler is None else scheduler
