@@ -10,6 +10,8 @@ run folder and ``report.html``, ``validation.csv`` and ``figures/*.png|svg`` int
 
 from __future__ import annotations
 
+import json
+
 import yaml
 from pathlib import Path
 
@@ -91,6 +93,31 @@ def _poses(run: Run, paths: dict, angles=(0.0, 45.0, 90.0)):
     return poses, model
 
 
+def _plot_meshes(run: Run, rotations: list[np.ndarray], max_faces: int = 2500) -> list[dict] | None:
+    """Decimated bone meshes (global frame, m) for the 3-D views, one dict per humerus orientation."""
+    if run.subject.meshes is None:
+        return None
+    import fast_simplification
+
+    from msk_pipeline.core.model import A_REST
+    from msk_pipeline.stages.anatomy import BONES, _global_mesh
+    folder = RunFolder(run.folder)
+    frames = json.loads(folder.read_bytes("frames.json", expect_stage="attachments"))
+    to_global = np.asarray(frames["scan_to_global"], dtype=float)
+    bones = {}
+    for name in BONES:
+        mesh = _global_mesh(folder, name, to_global)
+        v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+        if len(f) > max_faces:
+            v, f = fast_simplification.simplify(v, f, target_reduction=1.0 - max_faces / len(f))
+        bones[name] = (v, f)
+    out = []
+    for R in rotations:
+        move = R @ A_REST.T                     # rest pose -> this pose, about the GH centre
+        out.append({name: ((v @ move.T) if name == "humerus" else v, f) for name, (v, f) in bones.items()})
+    return out
+
+
 FORMATS = ("png", "svg")
 
 
@@ -161,16 +188,25 @@ def build_figures(curves, references, others, emg_curves, model_emg, *, run: Run
             notes.append(f"3-D views skipped: {exc}")
             poses, model = [], None
         parts = list(model.line_parts) if model is not None else []
+        meshes = None
+        if poses:
+            try:
+                kin_p = kinematics_of(run)
+                angles = [float(label.rsplit(" ", 2)[-2]) for label, *_ in poses]
+                meshes = _plot_meshes(run, list(kin_p.at_angles(np.array(angles))))
+            except (MskError, KeyError, ValueError, ImportError) as exc:
+                notes.append(f"bones not drawn in the 3-D views: {exc}")
         if poses:
             kind = run.config.movement.name
             rest = poses[0]
             figs.append(_figure("Model geometry", "fig8_8_model_views_rest", "The model at rest from five "
                                 "viewpoints: lines (o origin, ^ insertion), torus centres (x), humerus axis.",
                                 P.model_views(rest[1], rest[2], parts, title="Model at rest",
-                                              humerus_axis_m=rest[3])))
+                                              humerus_axis_m=rest[3], meshes=meshes[0] if meshes else None)))
             num = {"abduction": "fig8_10", "flexion": "fig8_14"}.get(kind, "poses")
             figs.append(_figure("Model geometry", f"{num}_poses_{kind}", f"The lines at 0, 45 and 90 deg of {kind}.",
-                                P.model_poses(poses, parts, title=f"{kind}: 0, 45, 90 deg")))
+                                P.model_poses(poses, parts, title=f"{kind}: 0, 45, 90 deg",
+                                              meshes_of_pose=meshes)))
         if model is not None:
             from msk_pipeline.core.model import A_REST
             origin_h = model.origin_g @ A_REST + model.gh_h
@@ -196,6 +232,27 @@ def _reproduction(metrics: pd.DataFrame) -> pd.DataFrame:
             "ref_max", "verdict", "caveat"]
     out = r[cols].rename(columns={"ref_value": "thesis_value", "ref_min": "thesis_min", "ref_max": "thesis_max"})
     return out.reset_index(drop=True)
+
+
+def offending_lines_figure(run: Run, paths: dict, penetration: pd.DataFrame, tolerance_mm: float = 0.5):
+    """3-D views of the lines that pass through a bone, at the frame where each goes deepest."""
+    bad = penetration[penetration["inside_length_mm"] > tolerance_mm]
+    if bad.empty:
+        return None
+    worst = bad.loc[bad.groupby("line_id")["inside_length_mm"].idxmax()]
+    frame = int(worst["frame"].mode().iloc[0])           # the frame most of them share
+    ids = [str(x) for x in paths["line_ids"]]
+    sel = [ids.index(lid) for lid in worst["line_id"]]
+    angle = float(np.asarray(paths["angles_deg"])[frame])
+    meshes = _plot_meshes(run, [kinematics_of(run).at_angles(np.array([angle]))[0]])
+    parts = [str(paths["parts"][j]) for j in sel]
+    text = ", ".join(f"{r.line_id} ({r.bone}, {r.inside_length_mm:.1f} mm)" for r in worst.itertuples())
+    return _figure("Anatomical checks", "anatomy_penetrating_lines",
+                   f"Lines passing through a bone by more than {tolerance_mm:g} mm, drawn at "
+                   f"{angle:g} deg with the bones: {text} (length inside at each line's worst frame).",
+                   P.model_views(np.asarray(paths["points_m"][frame])[sel], None, parts,
+                                 title=f"Penetrating lines at {angle:g} deg",
+                                 meshes=meshes[0] if meshes else None))
 
 
 def emg_rows(cmp: pd.DataFrame) -> pd.DataFrame:
@@ -310,6 +367,14 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     figures, more = build_figures(curves, references, others, emg_curves, model_emg, run=run,
                                   paths=opt["paths.npz"])
     notes += more
+    if anatomy is not None:
+        try:
+            fig = offending_lines_figure(run, opt["paths.npz"], anatomy["anatomy_penetration"])
+        except (MskError, KeyError, ValueError, ImportError) as exc:
+            notes.append(f"figure of the penetrating lines skipped: {exc}")
+            fig = None
+        if fig is not None:
+            figures.append(fig)
     report_dir = Path(run.report_folder)
     for png in sorted(folder.root.glob("sensitivity*.png")):
         figures.append(Figure(section="Sensitivity", name=png.stem, caption=f"{png.name} (sensitivity stage)",
