@@ -6,8 +6,7 @@ information, the ellipsoid variant ``BENCH obstacle_set_ellipsoid_movement_s``.
 
 from __future__ import annotations
 
-import statistics
-import time
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,28 +18,21 @@ from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles, obstacl
 from msk_pipeline.stages.model_build import model_from_tables
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-
-def median_time(fn, repeat: int) -> float:
-    fn()                                   # warm-up
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+from _common import median_time  # noqa: E402
 
 
 def main() -> None:
     model = model_from_tables(load_yaml(REPO / "configs" / "subjects" / "thesis_deltoid.yaml", SubjectConfig))
     kin = movement_kinematics("abduction", step_deg=1.0)
     sphere = default_obstacles(model)
-    t = median_time(lambda: obstacle_set_paths(model, kin.rotation, obstacles=sphere, arc_points=8), 200)
+    t = median_time(lambda: obstacle_set_paths(model, kin.rotation, obstacles=sphere, arc_points=8), repeat=200)
     print(f"BENCH obstacle_set_movement_s={t:.6f} s")
     ell = Obstacles.build([{"kind": "ellipsoid", "centre_h": model.gh_h + [0.01, 0.0, 0.0],
                             "semi_axes": [0.04, 0.036, 0.044], "axes_h": np.eye(3)}],
                           np.zeros(model.n_lines, dtype=int))
-    t = median_time(lambda: obstacle_set_paths(model, kin.rotation, obstacles=ell, arc_points=8), 5)
+    t = median_time(lambda: obstacle_set_paths(model, kin.rotation, obstacles=ell, arc_points=8), repeat=5, warmup=1)
     print(f"BENCH obstacle_set_ellipsoid_movement_s={t:.4f} s")
 
 
