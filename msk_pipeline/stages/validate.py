@@ -74,6 +74,29 @@ def other_path_models(run: Run, *, with_forces: bool = True) -> tuple[pd.DataFra
     return out, notes
 
 
+def path_model_differences(others: pd.DataFrame, lengths: pd.DataFrame, simulation: pd.DataFrame | None,
+                           paths: dict | None) -> pd.DataFrame:
+    """Per other path model and line: the largest difference from this run's model in length (and
+    force), where it occurs, and for the obstacle set the angle where the line lifts off its obstacle."""
+    own = {"length": lengths.set_index(["angle_deg", "line_id"])["length_mm"]}
+    if simulation is not None:
+        own["force"] = simulation.set_index(["angle_deg", "line_id"])["force_n"]
+    rows = []
+    for (pm, q, lid), g in others.groupby(["path_model", "quantity", "line_id"], sort=True):
+        if q not in own:
+            continue
+        ref = own[q].reindex(list(zip(g["angle_deg"], g["line_id"]))).to_numpy(float)
+        diff = g["value"].to_numpy(float) - ref
+        if not np.isfinite(diff).any():
+            continue
+        i = int(np.nanargmax(np.abs(diff)))
+        rows.append({"path_model": pm, "quantity": q, "line_id": lid, "part": g["part"].iloc[0],
+                     "max_abs_difference": float(abs(diff[i])), "signed_difference": float(diff[i]),
+                     "at_angle_deg": float(g["angle_deg"].iloc[i]),
+                     "units": "mm" if q == "length" else "N"})
+    return pd.DataFrame(rows)
+
+
 def _poses(run: Run, paths: dict, angles=(0.0, 45.0, 90.0)):
     """(label, points (n, K, 3), tori global (n, 3), humerus axis (2, 3)) at the frames nearest ``angles``."""
     from msk_pipeline.stages.model_build import build_model
@@ -364,6 +387,24 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
             notes += more
         except (MskError, ImportError, ValueError) as exc:
             notes.append(f"other path models not compared: {exc}")
+    differences = None
+    if others is not None and not others.empty:
+        differences = path_model_differences(others, lengths, sim, opt["paths.npz"])
+        if run.config.paths.model != "obstacle_set" and "obstacle_set" in set(others["path_model"]):
+            try:
+                from msk_pipeline.core.obstacle_set import FLAG_INACTIVE
+                from msk_pipeline.stages.model_build import build_model
+                from msk_pipeline.stages.simulate import paths_of
+                model = build_model(run)
+                kin = kinematics_of(run)
+                flags = paths_of(run, model, kin.rotation, path_model="obstacle_set", with_points=False).flags
+                off = (flags & FLAG_INACTIVE) != 0
+                lift = {lid: (float(kin.angles_deg[np.argmax(off[:, j])]) if off[:, j].any() else np.nan)
+                        for j, lid in enumerate(model.line_ids)}
+                differences["obstacle_lift_off_deg"] = np.where(
+                    differences["path_model"] == "obstacle_set", differences["line_id"].map(lift), np.nan)
+            except (MskError, ImportError, ValueError) as exc:
+                notes.append(f"obstacle lift-off not computed: {exc}")
     figures, more = build_figures(curves, references, others, emg_curves, model_emg, run=run,
                                   paths=opt["paths.npz"])
     notes += more
@@ -384,7 +425,10 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     out_csv = metrics.sort_values(["role", "source", "quantity", "movement", "part", "line_id"], kind="stable")
     written = [folder.write_csv("validation.csv", out_csv, stage=STAGE, inputs=inputs,
                                 config_sha256=config_hash(run.config))]
-    for name, table in (anatomy or {}).items():
+    extra = dict(anatomy or {})
+    if differences is not None:
+        extra["path_model_differences"] = differences
+    for name, table in extra.items():
         written.append(folder.write_csv(f"{name}.csv", table, stage=STAGE, inputs=inputs,
                                         config_sha256=config_hash(run.config)))
     written.append(atomic_write_bytes(report_dir / "validation.csv", csv_bytes(out_csv)))
@@ -407,6 +451,7 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
         references=refs_used, figures=figures, emg_comparison=emg_cmp, emg_onsets=onsets,
         reproduction_markdown=repro_md.read_text() if repro_md.exists() else None,
         derived_parameters=opt["derived_parameters.csv"], sensitivity=sens, notes=notes,
-        extra_tables={k: v for k, v in (anatomy or {}).items() if k != "anatomy_penetration"})
+        extra_tables={**({"path_model_differences": differences} if differences is not None else {}),
+                      **{k: v for k, v in (anatomy or {}).items() if k != "anatomy_penetration"}})
     written.append(atomic_write_text(report_dir / "report.html", render_report(content)))
     return written
