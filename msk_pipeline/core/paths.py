@@ -59,9 +59,7 @@ def _torus_sides(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.ndar
 
 
 def _torus_lengths(origin_h, insertion_h, centres, radius) -> np.ndarray:
-    rel = np.stack(np.broadcast_arrays(origin_h - centres, insertion_h - centres))
-    both = wrap_side(rel, np.broadcast_to(radius, rel.shape[:-1]))
-    return both.straight.sum(axis=0) + both.arc.sum(axis=0)
+    return _torus_sides(origin_h, insertion_h, centres, radius)[2]
 
 
 def rest_lengths(model: ShoulderModel, path_model: str = "torus") -> np.ndarray:
