@@ -183,3 +183,8 @@ class SubjectConfig(Model):
     @property
     def parts(self) -> list[PartSpec]:
         return [p for m in self.muscles for p in m.parts]
+
+    @property
+    def has_tables(self) -> bool:
+        """True when every part gives its lines as tables (else they come from the meshes)."""
+        return all(p.lines is not None for p in self.parts)

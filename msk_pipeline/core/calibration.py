@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from msk_pipeline.core.model import A_REST, ShoulderModel
+from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.paths import rest_lengths
 
 #: Table 9.2, "presented study": mean rest length per part [m]
@@ -35,9 +35,8 @@ def part_means(model: ShoulderModel, lengths: np.ndarray) -> dict:
 
 def with_origin_offset(model: ShoulderModel, dy_m: float) -> ShoulderModel:
     """The model with every origin raised by ``dy_m`` and its torus radius re-derived (Step II)."""
-    origin_g = model.origin_g + np.array([0.0, dy_m, 0.0])
-    origin_rest_h = origin_g @ A_REST + model.gh_h
-    return model.replace(origin_g=origin_g, torus_radius=np.abs(model.torus_h[:, 2] - origin_rest_h[:, 2]))
+    moved = model.replace(origin_g=model.origin_g + np.array([0.0, dy_m, 0.0]))
+    return moved.replace(torus_radius=np.abs(model.torus_h[:, 2] - moved.origin_rest_h[:, 2]))
 
 
 def fit_origin_offset(model_literal: ShoulderModel, targets_m: dict = TABLE_9_2_MEAN_M,

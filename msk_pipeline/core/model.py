@@ -86,5 +86,12 @@ class ShoulderModel:
 
         Returns (F, ..., 3).  ``p_h = A^T p_g + gh_h`` (the GH centre is the global origin).
         """
-        p = np.einsum("fji,...j->f...i", rotation, points_g)
-        return p + self.gh_h
+        points_g = np.asarray(points_g)
+        if points_g.ndim == 2:                       # (n, 3) @ (F, 3, 3) -> (F, n, 3)
+            return points_g @ rotation + self.gh_h
+        return np.einsum("fji,...j->f...i", rotation, points_g) + self.gh_h
+
+    @property
+    def origin_rest_h(self) -> np.ndarray:
+        """Origins in the humerus frame at the rest pose, (n, 3) m."""
+        return self.origin_g @ A_REST + self.gh_h

@@ -65,7 +65,7 @@ def _torus_lengths(origin_h, insertion_h, centres, radius) -> np.ndarray:
 def rest_lengths(model: ShoulderModel, path_model: str = "torus") -> np.ndarray:
     """Lengths (n,) at the rest position (L_orig of Step III, Section 7.2)."""
     if path_model == "torus":
-        origin_h = model.origin_g @ A_REST + model.gh_h
+        origin_h = model.origin_rest_h
         return _torus_lengths(origin_h, model.insertion_h, model.torus_h, model.torus_radius)
     return compute_paths(model, A_REST[None], path_model=path_model, bulging=False,
                          with_points=False).lengths[0]
@@ -92,7 +92,7 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
     """
     rotation = np.asarray(rotation, dtype=float)
     n_frames, n = rotation.shape[0], model.n_lines
-    origin_h = model.origin_g @ rotation + model.gh_h                   # (F, n, 3): A^T p + gh
+    origin_h = model.to_humerus(model.origin_g, rotation)              # (F, n, 3)
     insertion_h = np.broadcast_to(model.insertion_h, origin_h.shape)
     flags = np.zeros((n_frames, n), dtype=np.int64)
     k_bulge = np.ones((n_frames, n))
@@ -118,7 +118,7 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
         if torus_radius == "current":
             # Step II at this pose, scaled by the model's radius over Step II at rest (1 unless
             # a radius was given explicitly), so an explicit radius keeps its effect
-            rest_dz = np.abs((model.origin_g @ A_REST + model.gh_h)[:, 2] - model.torus_h[:, 2])
+            rest_dz = np.abs(model.origin_rest_h[:, 2] - model.torus_h[:, 2])
             scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=rest_dz > 0)
             radius = np.abs(origin_h[..., 2] - model.torus_h[:, 2]) * scale
         elif torus_radius == "rest":
@@ -126,8 +126,7 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
         else:
             raise ValueError(f"torus_radius must be 'current' or 'rest', not {torus_radius!r}")
         if bulging:
-            rest_h = (model.origin_g @ A_REST + model.gh_h)[None]
-            l_all = _torus_lengths(np.concatenate([rest_h, origin_h]), model.insertion_h, model.torus_h,
+            l_all = _torus_lengths(np.concatenate([model.origin_rest_h[None], origin_h]), model.insertion_h, model.torus_h,
                                    np.concatenate([model.torus_radius[None], radius]))   # L_orig, then L
             k_bulge = l_all[0] / l_all[1:]
             n_parts = len(model.part_ids)

@@ -14,7 +14,7 @@ import numpy as np
 
 from msk_pipeline.config.load import Run
 from msk_pipeline.config.subject import SubjectConfig
-from msk_pipeline.core.model import BoneEllipse, HillParameters, Segment, ShoulderModel
+from msk_pipeline.core.model import A_REST, BoneEllipse, HillParameters, Segment, ShoulderModel
 from msk_pipeline.errors import ArtefactError, ConfigError
 from msk_pipeline.io.manifest import RunFolder
 
@@ -52,9 +52,9 @@ def _hill(subject: SubjectConfig, part_of_line: list[int], n_per_part: np.ndarra
         l_opt=col(lambda p: p.hill.l_opt_m), pe_max=col(lambda p: p.hill.pe_max))
 
 
-def model_from_tables(subject: SubjectConfig, *, origin_offset_mm=None) -> ShoulderModel:
+def model_from_tables(subject: SubjectConfig) -> ShoulderModel:
     """The model of a subject whose lines are given as tables."""
-    offset = np.asarray(subject.origin_offset_mm if origin_offset_mm is None else origin_offset_mm) * MM
+    offset = np.asarray(subject.origin_offset_mm) * MM
     ids, part_of_line, origin, insertion, torus, radius = [], [], [], [], [], []
     for p_i, part in enumerate(subject.parts):
         for line in part.lines or []:
@@ -84,7 +84,6 @@ def _assemble(subject, ids, part_of_line, origin_g, insertion_h, torus_h, radius
             raise ConfigError(f"part {part.id} has no PCSA (pcsa_cm2) and no pcsa.csv from meshes",
                               field=f"muscles.parts.{part.id}.pcsa_cm2")
     # Step II of Section 7.2: R = |z_torus - z_origin| in the humerus frame at rest
-    from msk_pipeline.core.model import A_REST
     origin_rest_h = origin_g @ A_REST + gh_h
     step2 = np.abs(torus_h[:, 2] - origin_rest_h[:, 2])
     radius = np.where(np.isnan(radius), step2, radius)
@@ -117,7 +116,7 @@ def tables_subject(run: Run) -> SubjectConfig:
     simulation and the sensitivity analysis treat both alike.
     """
     subject = run.subject
-    if all(p.lines is not None for p in subject.parts):
+    if subject.has_tables:
         return subject
     folder = RunFolder(run.folder)
     att = folder.read_csv("attachments.csv", expect_stage="attachments")

@@ -20,7 +20,6 @@ from msk_pipeline.stages.model_build import build_model
 from msk_pipeline.stages.simulate import TO_ISB, _long, kinematics_of, paths_of
 
 STAGE = "moment-arms"
-OUTPUTS = ["moment_arms.csv"]
 
 
 def moment_arm_table(run: Run, model=None):

@@ -24,9 +24,6 @@ from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.stages.model_build import build_model, segment_of
 
 STAGE = "simulate"
-OUTPUTS = ["paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "derived_parameters.csv",
-           "diagnostics.csv"]
-
 #: thesis global frame -> ISB thorax frame (Wu et al. 2005: X anterior, Y superior, Z lateral)
 TO_ISB = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -86,17 +83,8 @@ class SimulationResult:
     segment_table: pd.DataFrame | None = None
 
     @property
-    def forces_n(self) -> np.ndarray:
-        """Total line forces (F, n) N."""
-        return self.forces.total_force_n
-
-    @property
     def active(self) -> np.ndarray:
         return self.forces.active_force_n
-
-    @property
-    def reserve(self) -> np.ndarray:
-        return self.forces.reserve_nm
 
     @property
     def line_ids(self):
@@ -107,6 +95,15 @@ class SimulationResult:
         return self.kinematics.angles_deg
 
 
+def _add_frame_range(diag: Diagnostics, kind: str, hit: np.ndarray, angles_deg: np.ndarray, movement: str,
+                     template: str, line_id: str = "") -> None:
+    """One diagnostic for the frames where ``hit`` (F,) is true; ``template`` may use {n}, {first}, {last}."""
+    frames = np.flatnonzero(hit)
+    first, last = float(angles_deg[frames[0]]), float(angles_deg[frames[-1]])
+    diag.add(kind, template.format(n=frames.size, first=f"{first:g}", last=f"{last:g}"), movement=movement,
+             line_id=line_id, n_frames=int(frames.size), first_angle_deg=first, last_angle_deg=last)
+
+
 def path_diagnostics(movement: str, angles_deg: np.ndarray, line_ids, flags: np.ndarray) -> Diagnostics:
     diag = Diagnostics()
     for bit, kind, text in ((FLAG_INSIDE, "attachment_inside_torus",
@@ -115,11 +112,8 @@ def path_diagnostics(movement: str, angles_deg: np.ndarray, line_ids, flags: np.
                              "attachment on the torus axis: wrapping plane undefined")):
         hit = (flags & bit) != 0
         for j in np.flatnonzero(hit.any(axis=0)):
-            frames = np.flatnonzero(hit[:, j])
-            diag.add(kind, f"{line_ids[j]}: {text} at {frames.size} frame(s), "
-                     f"{angles_deg[frames[0]]:g}-{angles_deg[frames[-1]]:g} deg",
-                     movement=movement, line_id=line_ids[j], n_frames=int(frames.size),
-                     first_angle_deg=float(angles_deg[frames[0]]), last_angle_deg=float(angles_deg[frames[-1]]))
+            _add_frame_range(diag, kind, hit[:, j], angles_deg, movement,
+                             f"{line_ids[j]}: {text} at {{n}} frame(s), {{first}}-{{last}} deg", line_ids[j])
     return diag
 
 
@@ -129,7 +123,7 @@ def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: Pat
 
     d = run.config.dynamics
     if d.passive_slack == "rest_length":
-        slack = paths_of(run, model, A_REST[None], with_points=False).lengths[0]   # same path model
+        slack = paths_of(run, model, A_REST[None], path_model=paths.model, with_points=False).lengths[0]
         model = model.replace(hill=dataclasses.replace(model.hill, l_ofib=slack))
     if d.line_moments == "virtual_work":
         arms = virtual_work_moments(lambda rot: paths_of(run, model, rot, path_model=paths.model,
@@ -149,22 +143,14 @@ def simulate_model(run: Run, model: ShoulderModel, *, with_points: bool = True) 
     diag = path_diagnostics(kin.movement, kin.angles_deg, model.line_ids, paths.flags)
     need = np.asarray(forces.needs_reserve)
     if need.any():
-        frames = np.flatnonzero(need)
         peak = float(np.linalg.norm(forces.reserve_nm, axis=1).max())
-        diag.add("reserve_torque", f"{frames.size} frame(s) need reserve torques "
-                 f"({kin.angles_deg[frames[0]]:g}-{kin.angles_deg[frames[-1]]:g} deg, peak {peak:.3g} N m)",
-                 movement=kin.movement, line_id="", n_frames=int(frames.size),
-                 first_angle_deg=float(kin.angles_deg[frames[0]]),
-                 last_angle_deg=float(kin.angles_deg[frames[-1]]))
-    _, seg_table = segment_of(run.subject)
+        _add_frame_range(diag, "reserve_torque", need, kin.angles_deg, kin.movement,
+                         f"{{n}} frame(s) need reserve torques ({{first}}-{{last}} deg, peak {peak:.3g} N m)")
     bad = ~np.asarray(forces.converged)
     if bad.any():
-        frames = np.flatnonzero(bad)
-        diag.add("optimisation_not_converged", f"static optimisation did not converge at {frames.size} "
-                 f"frame(s) ({kin.angles_deg[frames[0]]:g}-{kin.angles_deg[frames[-1]]:g} deg)",
-                 movement=kin.movement, line_id="", n_frames=int(frames.size),
-                 first_angle_deg=float(kin.angles_deg[frames[0]]),
-                 last_angle_deg=float(kin.angles_deg[frames[-1]]))
+        _add_frame_range(diag, "optimisation_not_converged", bad, kin.angles_deg, kin.movement,
+                         "static optimisation did not converge at {n} frame(s) ({first}-{last} deg)")
+    _, seg_table = segment_of(run.subject)
     return SimulationResult(model=model, kinematics=kin, paths=paths, forces=forces, diagnostics=diag,
                             enforce=run.config.dynamics.enforce, segment_table=seg_table)
 
@@ -239,7 +225,7 @@ def input_hashes(run: Run) -> dict[str, str]:
     from msk_pipeline.io.atomic import sha256_file
 
     hashes = {"subject": sha256_file(run.subject_path)}
-    if not all(p.lines is not None for p in run.subject.parts):
+    if not run.subject.has_tables:
         folder = RunFolder(run.folder)
         for name in ("attachments.csv", "tori.csv", "pcsa.csv", "bone_ellipse.csv", "frames.csv"):
             entry = folder.entry(name)
