@@ -12,6 +12,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import bench  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
@@ -37,8 +41,8 @@ def main() -> int:
     res = json.loads(out.stdout.strip().splitlines()[-1])
     print(f"# input {res['faces_in']} faces -> {res['faces_out']} faces, Hausdorff "
           f"{res['hausdorff_mm']:.3f} mm, volume change {100 * res['volume_change']:+.3f} %")
-    print(f"BENCH clean_mesh_1M_s={res['s']:.2f} s")
-    print(f"BENCH clean_mesh_1M_peak_mb={res['peak_mb']:.0f} MB")
+    bench("clean_mesh_1M_s", res["s"], "s")
+    bench("clean_mesh_1M_peak_mb", res["peak_mb"], "MB")
     return 0
 
 

@@ -11,29 +11,31 @@ from pathlib import Path
 
 import numpy as np
 
-from msk_pipeline.config.load import load_yaml
-from msk_pipeline.config.subject import SubjectConfig
-from msk_pipeline.core.kinematics import movement_kinematics
-from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles, obstacle_set_paths
-from msk_pipeline.stages.model_build import model_from_tables
-
-REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import median_time  # noqa: E402
+from _common import bench, median_time  # noqa: E402
+
+from msk_pipeline.config import load_subject  # noqa: E402
+from msk_pipeline.core.kinematics import movement_kinematics  # noqa: E402
+from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles, obstacle_set_paths  # noqa: E402
+from msk_pipeline.stages.model_build import model_from_tables  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
-    model = model_from_tables(load_yaml(REPO / "configs" / "subjects" / "thesis_deltoid.yaml", SubjectConfig))
+    model = model_from_tables(load_subject(ROOT / "configs/subjects/thesis_deltoid.yaml"))
     kin = movement_kinematics("abduction", step_deg=1.0)
     sphere = default_obstacles(model)
-    t = median_time(lambda: obstacle_set_paths(model, kin.rotation, obstacles=sphere, arc_points=8), repeat=200)
-    print(f"BENCH obstacle_set_movement_s={t:.6f} s")
+    bench("obstacle_set_movement_s",
+          median_time(lambda: obstacle_set_paths(model, kin.rotation, obstacles=sphere, arc_points=8), repeat=200),
+          "s")
     ell = Obstacles.build([{"kind": "ellipsoid", "centre_h": model.gh_h + [0.01, 0.0, 0.0],
                             "semi_axes": [0.04, 0.036, 0.044], "axes_h": np.eye(3)}],
                           np.zeros(model.n_lines, dtype=int))
-    t = median_time(lambda: obstacle_set_paths(model, kin.rotation, obstacles=ell, arc_points=8), repeat=5, warmup=1)
-    print(f"BENCH obstacle_set_ellipsoid_movement_s={t:.4f} s")
+    bench("obstacle_set_ellipsoid_movement_s",
+          median_time(lambda: obstacle_set_paths(model, kin.rotation, obstacles=ell, arc_points=8),
+                      repeat=5, warmup=1), "s")
 
 
 if __name__ == "__main__":

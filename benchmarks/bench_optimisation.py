@@ -19,6 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import bench, median_time  # noqa: E402
 
 from msk_pipeline.core.dynamics import required_moment  # noqa: E402
+from msk_pipeline.core.kinematics import axis_angle_matrix  # noqa: E402
 from msk_pipeline.core.model import A_REST, Segment  # noqa: E402
 from msk_pipeline.core.optimisation import static_optimisation  # noqa: E402
 
@@ -31,13 +32,10 @@ def movement(frames=91, duration_s=2.0):
     ang = 0.25 * np.pi * (1 - np.cos(np.pi * t / duration_s))
     w = 0.25 * np.pi * np.pi / duration_s * np.sin(np.pi * t / duration_s)
     a = 0.25 * np.pi * (np.pi / duration_s) ** 2 * np.cos(np.pi * t / duration_s)
-    c, s = np.cos(ang), np.sin(ang)
-    Rz = np.zeros((frames, 3, 3))
-    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
     omega = np.zeros((frames, 3))
     alpha = np.zeros((frames, 3))
     omega[:, 2], alpha[:, 2] = w, a
-    return Rz @ A_REST, omega, alpha
+    return axis_angle_matrix(np.array([0.0, 0.0, 1.0]), ang) @ A_REST, omega, alpha
 
 
 def problem(n_lines, frames=91, seed=0):

@@ -49,16 +49,18 @@ def test_penetration_of_a_moving_sphere_bone():
     df = bone_penetration(pts, kin.rotation, {"humerus": sphere}, line_ids=["L"],
                           angles_deg=kin.angles_deg, spacing=3e-4)
     # analytic: the centre moves to R(theta) head_rest; chord 2 sqrt(r^2 - d^2), depth r - d
+    n_cut = 0
     for f, theta in enumerate(np.radians(kin.angles_deg)):
         c = np.array([0.03 * np.sin(theta), -0.03 * np.cos(theta), 0.0])
         d = np.linalg.norm(np.cross(c - line[0], line[1] - line[0])) / np.linalg.norm(line[1] - line[0])
         chord = 2 * np.sqrt(max(r * r - d * d, 0.0)) * 1e3
+        n_cut += chord > 0
         depth = max(r - d, 0.0) * 1e3
         row = df.iloc[f]
         assert row["inside_length_mm"] == pytest.approx(chord, abs=0.3)
         assert row["max_depth_mm"] == pytest.approx(depth, abs=0.2)
     summ = penetration_summary(df)
-    assert summ.loc[0, "n_frames_penetrating"] == int(sum(df["inside_length_mm"] > 0))
+    assert summ.loc[0, "n_frames_penetrating"] == n_cut
     # a fixed bone (scapula) at the same place does not move
     fixed = bone_penetration(pts, kin.rotation, {"scapula": sphere}, line_ids=["L"], spacing=3e-4)
     assert np.allclose(fixed["inside_length_mm"], fixed["inside_length_mm"].iloc[0])
@@ -72,7 +74,7 @@ def test_attachment_distance_and_region():
                            regions=[((None, 20.0, None), (None, None, None)), None],
                            region_names=["top", ""])
     assert df.loc[0, "distance_mm"] == pytest.approx(5.0, abs=0.05)
-    assert df.loc[0, "in_region"] is True or df.loc[0, "in_region"] == True  # noqa: E712
+    assert df.loc[0, "in_region"] == True  # noqa: E712
     assert df.loc[1, "inside_bone"] and df.loc[1, "in_region"] is None
     assert df.loc[1, "distance_mm"] == pytest.approx(10.0, abs=0.05)
 

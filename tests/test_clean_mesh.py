@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 import trimesh
 from scipy.spatial import cKDTree
@@ -92,8 +91,8 @@ def test_open_footprint_keeps_its_border_and_fills_a_small_hole():
     holed = trimesh.Trimesh(patch.vertices, patch.faces[~hole], process=False)
     clean, log = clean_mesh(holed, target_edge_mm=1.0, closed=False, name="fp")
     assert log["steps"]["holes_filled"] == 1
-    loops = trimesh.graph.connected_components(
-        edge_counts(clean.faces, len(clean.vertices))[0][edge_counts(clean.faces, len(clean.vertices))[1] == 1])
+    edges, counts = edge_counts(clean.faces, len(clean.vertices))
+    loops = trimesh.graph.connected_components(edges[counts == 1])
     assert len(loops) == 1                                           # only the outer border is left
     assert clean.area == pytest.approx(patch.area, rel=0.02)
     assert log["hausdorff_mm"] <= 1.0

@@ -22,21 +22,12 @@ from msk_pipeline.core.paths import compute_paths
 from msk_pipeline.core.testing import two_line_model
 from msk_pipeline.errors import MskError
 
-REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 TSM = SHARED / "reference" / "tsm_deltoid_geometry"
 OSIM = SHARED / "reference" / "opensim"
 
 
-def thesis_model():
-    from msk_pipeline.config.load import load_yaml
-    from msk_pipeline.config.subject import SubjectConfig
-    from msk_pipeline.stages.model_build import model_from_tables
-
-    return model_from_tables(load_yaml(REPO / "configs" / "subjects" / "thesis_deltoid.yaml", SubjectConfig))
-
-
-def random_wraps(n, rng, kind="sphere"):
+def random_wraps(n, rng):
     """Attachments outside a unit obstacle on roughly opposite sides (most wraps active)."""
     d = rng.normal(size=(n, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
@@ -166,8 +157,8 @@ def test_ellipsoid_against_constrained_polyline_and_tangency():
 
 # --- model paths ---------------------------------------------------------------
 
-def test_default_obstacle_is_head_plus_margin():
-    model = thesis_model()
+def test_default_obstacle_is_head_plus_margin(thesis_model):
+    model = thesis_model
     obs = default_obstacles(model)
     head = 0.5 * (model.bone_ellipse.a + model.bone_ellipse.b)
     assert obs.radius[0] == pytest.approx(head + SOFT_TISSUE_MARGIN_M)
@@ -198,7 +189,7 @@ def mixed_obstacles(model):
          "axes_h": np.linalg.qr(np.array([[1.0, 0.2, 0.1], [0.0, 1.0, 0.3], [0.1, 0.0, 1.0]]))[0]},
     ]
     n = model.n_lines
-    which = np.arange(n) % 3 // 2 * 0 + np.where(np.arange(n) % 3 == 1, 1, 0)
+    which = np.where(np.arange(n) % 3 == 1, 1, 0)
     which[[2, 5]] = 2                         # two lines on the ellipsoid (the slow one)
     return Obstacles.build(shapes, which)
 
@@ -231,8 +222,8 @@ def check_continuity(model, movement, obs):
 
 
 @pytest.mark.parametrize("movement", ["abduction", "flexion"])
-def test_length_continuous_at_tenth_degree_steps(movement):
-    model = thesis_model()
+def test_length_continuous_at_tenth_degree_steps(movement, thesis_model):
+    model = thesis_model
     check_continuity(model, movement, default_obstacles(model))
     check_continuity(model, movement, cylinder_obstacles(model))
 
@@ -241,10 +232,10 @@ def test_length_continuous_at_tenth_degree_steps(movement):
 @pytest.mark.xfail(strict=False, reason="known limitation: over the pole of an ellipsoid centred at the "
                    "GH centre the Newton start can pick a longer competing geodesic (jumps < 0.5 mm)")
 @pytest.mark.parametrize("movement", ["abduction", "flexion"])
-def test_ellipsoid_length_continuous_at_tenth_degree_steps(movement):
+def test_ellipsoid_length_continuous_at_tenth_degree_steps(movement, thesis_model):
     # two lines pass over the pole of an ellipsoid centred near the GH centre: nearly opposite
     # attachments, where several geodesics compete (multi-start keeps the shortest)
-    check_continuity(thesis_model(), movement, mixed_obstacles(thesis_model()))
+    check_continuity(thesis_model, movement, mixed_obstacles(thesis_model))
 
 
 def check_virtual_work(model, kin, obs, step, tol=1e-6):
@@ -263,16 +254,16 @@ def check_virtual_work(model, kin, obs, step, tol=1e-6):
 
 
 @pytest.mark.parametrize("movement", ["abduction", "flexion"])
-def test_virtual_work_moment_arm_equals_length_derivative(movement):
-    model = thesis_model()
+def test_virtual_work_moment_arm_equals_length_derivative(movement, thesis_model):
+    model = thesis_model
     kin = movement_kinematics(movement, step_deg=2.0)
     check_virtual_work(model, kin, default_obstacles(model), 2e-4)
     check_virtual_work(model, kin, cylinder_obstacles(model), 2e-4)
 
 
 @pytest.mark.parametrize("movement", ["abduction", "flexion"])
-def test_virtual_work_on_the_ellipsoid(movement):
-    model = thesis_model()
+def test_virtual_work_on_the_ellipsoid(movement, thesis_model):
+    model = thesis_model
     kin = movement_kinematics(movement, step_deg=10.0)
     # a larger step: Newton's tolerance leaves ~1e-11 m of noise in the length.  The discrete
     # geodesic holds its end nodes on the polar planes of the attachments, which move with them,
@@ -280,8 +271,8 @@ def test_virtual_work_on_the_ellipsoid(movement):
     check_virtual_work(model, kin, mixed_obstacles(model), 1e-2, tol=2e-5)
 
 
-def test_deterministic():
-    model = thesis_model()
+def test_deterministic(thesis_model):
+    model = thesis_model
     kin = movement_kinematics("flexion", step_deg=5)
     a = obstacle_set_paths(model, kin.rotation, obstacles=mixed_obstacles(model))
     b = obstacle_set_paths(model, kin.rotation, obstacles=mixed_obstacles(model))

@@ -10,7 +10,8 @@ from scipy.optimize import minimize
 
 from msk_pipeline.core import hill
 from msk_pipeline.core.forces import derived_parameters, line_velocities, muscle_forces
-from msk_pipeline.core.model import BoneEllipse, HillParameters, Segment, ShoulderModel
+from msk_pipeline.core.kinematics import axis_angle_matrix
+from msk_pipeline.core.model import A_REST, BoneEllipse, HillParameters, Segment, ShoulderModel
 from msk_pipeline.core.optimisation import SIGMA_0_PA, static_optimisation
 from msk_pipeline.errors import MskError
 
@@ -232,11 +233,7 @@ def _abduction(F=25, seed=0):
     w = 0.25 * np.pi * np.pi / 2.0 * np.sin(np.pi * t / 2.0)
     a = 0.25 * np.pi * (np.pi / 2.0) ** 2 * np.cos(np.pi * t / 2.0)
     # rotation about +Z (abduction of the right arm) applied to the rest orientation
-    c, s = np.cos(ang), np.sin(ang)
-    Rz = np.zeros((F, 3, 3))
-    Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = c, -s, s, c, 1.0
-    from msk_pipeline.core.model import A_REST
-    rot = Rz @ A_REST
+    rot = axis_angle_matrix(np.array([0.0, 0.0, 1.0]), ang) @ A_REST
     omega = np.zeros((F, 3)); omega[:, 2] = w
     alpha = np.zeros((F, 3)); alpha[:, 2] = a
     return t, ang, rot, omega, alpha
@@ -261,8 +258,11 @@ def test_muscle_forces_pipeline_equilibrium():
     L[:, 3] = 0.19 + 0.005 * ang
     res = muscle_forces(model, t, rot, omega, alpha, L, arms, enforce="movement_axis", axis=[0, 0, 1])
     assert res.converged.all() and not res.needs_reserve.any()
-    np.testing.assert_allclose(res.total_force_n,
-                               res.active_force_n + res.passive_force_n + res.damping_force_n)
+    # Eq. 8.2: total = F_CE + F_PE + F_DE, the passive and damping parts evaluated here by the Hill model
+    hp = model.hill
+    f_pe = hill.passive_force(L, hp.f_max, hp.c_pe, hp.l_ofib, hp.pe_max)
+    f_de = hill.damping_force(line_velocities(t, L), hill.derive(hp).k_de)
+    np.testing.assert_allclose(res.total_force_n, res.active_force_n + f_pe + f_de, rtol=1e-12, atol=1e-12)
     # equilibrium about the movement axis with all Hill forces
     m_lines = np.einsum("fn,fn->f", res.total_force_n, arms[:, :, 2])
     np.testing.assert_allclose(m_lines, res.required_moment_nm[:, 2], atol=1e-7)

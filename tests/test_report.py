@@ -8,14 +8,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from msk_pipeline.config.load import load_run_config  # noqa: E402
-from msk_pipeline.core.kinematics import movement_kinematics  # noqa: E402
-from msk_pipeline.core.paths import compute_paths  # noqa: E402
-from msk_pipeline.stages.model_build import build_model  # noqa: E402
-from msk_pipeline.io.manifest import RunFolder  # noqa: E402
-from msk_pipeline.stages import validate as V  # noqa: E402
-from msk_pipeline.validation import plots as P  # noqa: E402
-from msk_pipeline.validation.report import markdown_html  # noqa: E402
+from msk_pipeline.config.load import load_run_config
+from msk_pipeline.core.kinematics import movement_kinematics
+from msk_pipeline.core.paths import compute_paths
+from msk_pipeline.stages.model_build import build_model
+from msk_pipeline.io.manifest import RunFolder
+from msk_pipeline.stages import validate as V
+from msk_pipeline.validation import plots as P
+from msk_pipeline.validation.report import markdown_html
 
 # Synthetic run folders: lengths and moment arms from the real path core on the thesis subject;
 # forces are a stand-in (activation grows with the moment arm), so these tests exercise the
@@ -131,7 +131,6 @@ def test_markdown_tables_become_html():
 
 
 def test_missing_lengths_is_a_clear_error(tmp_path):
-    from msk_pipeline.config.load import load_run_config
     from msk_pipeline.errors import ArtefactError
     cfg = tmp_path / "c" / "run.yaml"
     cfg.parent.mkdir()

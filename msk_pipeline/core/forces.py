@@ -54,7 +54,7 @@ class ForceResult:
     derived_parameters: pd.DataFrame   # name, part, value, unit (Table 8.7 derived rows)
     enforce: str = "all"               # which moment components were imposed
 
-    # short aliases used by the simulate stage
+    # short names read by msk_pipeline.sensitivity.parameters.forces_of
     @property
     def total_n(self) -> np.ndarray:
         return self.total_force_n
@@ -62,18 +62,6 @@ class ForceResult:
     @property
     def active_n(self) -> np.ndarray:
         return self.active_force_n
-
-    @property
-    def passive_n(self) -> np.ndarray:
-        return self.passive_force_n
-
-    @property
-    def damping_n(self) -> np.ndarray:
-        return self.damping_force_n
-
-    @property
-    def required_nm(self) -> np.ndarray:
-        return self.required_moment_nm
 
 
 def line_velocities(time_s, lengths_m) -> np.ndarray:
@@ -128,12 +116,11 @@ def _check(time_s, rotation, omega, alpha, lengths, arms, n):
         raise MskError("the time grid must be finite and strictly increasing", field="time_s")
     L = np.asarray(lengths, dtype=float)
     a = np.asarray(arms, dtype=float)
-    for name, arr, shape in (("lengths_m", L, (F, n)), ("moment_arms", a, (F, n, 3)),
+    for name, got, shape in (("lengths_m", L.shape, (F, n)), ("moment_arms", a.shape, (F, n, 3)),
                              ("rotation", np.shape(rotation), (F, 3, 3)),
                              ("omega", np.shape(omega), (F, 3)), ("alpha", np.shape(alpha), (F, 3))):
-        got = arr if isinstance(arr, tuple) else arr.shape
-        if tuple(got) != shape:
-            raise MskError(f"expected shape {shape}, got {tuple(got)}", field=name)
+        if got != shape:
+            raise MskError(f"expected shape {shape}, got {got}", field=name)
     if not np.all(np.isfinite(L)) or np.any(L <= 0):
         bad = np.argwhere(~np.isfinite(L) | (L <= 0))[0].tolist()
         raise MskError(f"line lengths must be positive and finite; bad (frame, line) {bad}",

@@ -69,16 +69,6 @@ def ellipsoid_samples(semi_axes, n: int = 20000) -> tuple[np.ndarray, np.ndarray
     return x, nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
 
 
-def cylinder_samples(radius: float, z_range: tuple[float, float], n_around: int = 360,
-                     n_z: int = 60) -> tuple[np.ndarray, np.ndarray]:
-    """Grid points on the cylinder about local Z and their outward normals."""
-    th = np.linspace(0, 2 * np.pi, n_around, endpoint=False)
-    z = np.linspace(z_range[0], z_range[1], n_z)
-    T, Z = np.meshgrid(th, z)
-    nrm = np.stack([np.cos(T).ravel(), np.sin(T).ravel(), np.zeros(T.size)], axis=1)
-    return np.c_[radius * nrm[:, :2], Z.ravel()], nrm
-
-
 def graph_shortest_path(points: np.ndarray, normals: np.ndarray, p, s, *, k: int = 40) -> float:
     """Length of the shortest path ``p -> s`` in a surface-sample graph of a convex obstacle.
 

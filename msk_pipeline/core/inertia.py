@@ -41,7 +41,8 @@ def _as_layer(value, name: str) -> Layer:
     if hasattr(value, "a_m"):
         vals = (value.a_m, value.b_m, value.l_m, getattr(value, "density_kg_m3", None))
     else:
-        vals = tuple(value) + (None,) * (4 - len(tuple(value)))
+        vals = tuple(value)
+        vals += (None,) * (4 - len(vals))
         if len(vals) != 4:
             raise MskError("expected (a_m, b_m, l_m, density_kg_m3)", field=f"segment.{name}")
     a, b, l, rho = vals

@@ -32,10 +32,11 @@ use the same code.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from msk_pipeline.core.kinematics import axis_angle_matrix
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.errors import MskError
 
@@ -189,9 +190,8 @@ class Wrap:
     """One wrapped segment ``P -> S`` over one obstacle, arrays of leading shape ``S``.
 
     All points in the obstacle's frame.  ``q`` / ``t`` are the tangent points on
-    the ``P`` / ``S`` side (``q = s_point``-side insertion when inactive: ``q = t = S``
-    is *not* used; inactive rows have ``q = S`` and ``t = P`` so that the
-    directions ``P - q`` and ``S - t`` are the chord's).
+    the ``P`` / ``S`` side; inactive rows have ``q = S`` and ``t = P``, so that the
+    directions ``P - q`` and ``S - t`` are the chord's.
     """
 
     length: np.ndarray      # S, m
@@ -500,8 +500,8 @@ def wrap_ellipsoid(p, s, semi_axes, *, arc_points: int = 8, nodes: int = 25, tol
         arc_pts[idx] = _retract(res, 1.0 / (a[idx, None, :] ** 2))
         flags[idx] |= np.where(conv, 0, FLAG_NOT_CONVERGED)
     out = _finish(p, s, length, arc, q, t, arc_pts, active, flags, tan_q, tan_t)
-    return Wrap(**{k: getattr(out, k).reshape(lead + getattr(out, k).shape[1:])
-                   for k in ("length", "arc", "q", "t", "dir_p", "dir_s", "arc_points", "active", "flags")})
+    return Wrap(**{f.name: getattr(out, f.name).reshape(lead + getattr(out, f.name).shape[1:])
+                   for f in fields(Wrap)})
 
 
 def _tangent_basis(nrm: np.ndarray) -> np.ndarray:
@@ -666,21 +666,6 @@ def _ellipsoid_newton(p, s, a, x0, *, tol, max_iter):
 # Paths of a model
 # ---------------------------------------------------------------------------
 
-def _to_local(points_h, obstacles: Obstacles, j: int):
-    """Humerus-frame points (..., 3) to obstacle ``j``'s frame, and the local-to-humerus rotation."""
-    kind = obstacles.kind[j]
-    c = obstacles.centre_h[j]
-    if kind == "sphere":
-        rot = np.eye(3)
-    elif kind == "cylinder":
-        ax = obstacles.axis_h[j]
-        e1 = _perpendicular(ax[None])[0]
-        rot = np.stack([e1, np.cross(ax, e1), ax], axis=1)
-    else:
-        rot = obstacles.axes_h[j]
-    return (points_h - c) @ rot, rot
-
-
 def wrap_obstacle(p_h, s_h, obstacles: Obstacles, j: int, sense, *, arc_points: int = 8,
                   nodes: int = 25) -> Wrap:
     """Wrap ``p_h -> s_h`` (S + (3,), humerus frame) over obstacle ``j``; result in the humerus frame."""
@@ -690,15 +675,15 @@ def wrap_obstacle(p_h, s_h, obstacles: Obstacles, j: int, sense, *, arc_points: 
         w = wrap_sphere(p_h - c, s_h - c, obstacles.radius[j], arc_points=arc_points)
         return Wrap(length=w.length, arc=w.arc, q=w.q + c, t=w.t + c, dir_p=w.dir_p, dir_s=w.dir_s,
                     arc_points=w.arc_points + c, active=w.active, flags=w.flags)
-    p_l, rot = _to_local(p_h, obstacles, j)
-    s_l, _ = _to_local(s_h, obstacles, j)
-    if kind == "sphere":
-        w = wrap_sphere(p_l, s_l, obstacles.radius[j], arc_points=arc_points)
-    elif kind == "cylinder":
-        w = wrap_cylinder(p_l, s_l, obstacles.radius[j], sense, arc_points=arc_points)
+    if kind == "cylinder":    # columns: the obstacle's local axes in the humerus frame (axis = local Z)
+        ax = obstacles.axis_h[j]
+        e1 = _perpendicular(ax[None])[0]
+        rot = np.stack([e1, np.cross(ax, e1), ax], axis=1)
+        w = wrap_cylinder((p_h - c) @ rot, (s_h - c) @ rot, obstacles.radius[j], sense, arc_points=arc_points)
     else:
-        w = wrap_ellipsoid(p_l, s_l, obstacles.semi_axes[j], arc_points=arc_points, nodes=nodes)
-    c = obstacles.centre_h[j]
+        rot = obstacles.axes_h[j]
+        w = wrap_ellipsoid((p_h - c) @ rot, (s_h - c) @ rot, obstacles.semi_axes[j], arc_points=arc_points,
+                           nodes=nodes)
     back = lambda v: v @ rot.T  # noqa: E731
     return Wrap(length=w.length, arc=w.arc, q=back(w.q) + c, t=back(w.t) + c, dir_p=back(w.dir_p),
                 dir_s=back(w.dir_s), arc_points=back(w.arc_points) + c, active=w.active, flags=w.flags)
@@ -777,21 +762,17 @@ def _per_obstacle(origin_h, insertion_h, obstacles: Obstacles, *, arc_points, no
 # The thoracoscapular model's deltoid (Seth et al. 2019), a second comparison
 # ---------------------------------------------------------------------------
 
+def _axis_rotation(axis, angle) -> np.ndarray:
+    """Rotations (F, 3, 3) about a fixed axis (normalised here) by angles (F,)."""
+    k = np.asarray(axis, dtype=float)
+    return axis_angle_matrix(k / np.linalg.norm(k), np.asarray(angle, dtype=float))
+
+
 def _xyz_body_rotation(angles) -> np.ndarray:
     """OpenSim ``xyz_body_rotation``: R = Rx(a) Ry(b) Rz(c) (body-fixed X, then Y, then Z)."""
     a, b, c = (float(x) for x in angles)
-    rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
-    ry = np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
-    rz = np.array([[np.cos(c), -np.sin(c), 0], [np.sin(c), np.cos(c), 0], [0, 0, 1]])
-    return rx @ ry @ rz
-
-
-def _axis_rotation(axis, angle) -> np.ndarray:
-    """Rotations (F, 3, 3) about a fixed unit axis by angles (F,)."""
-    from msk_pipeline.core.kinematics import axis_angle_matrix
-
-    k = np.asarray(axis, dtype=float)
-    return axis_angle_matrix(k / np.linalg.norm(k), np.asarray(angle, dtype=float))
+    x, y, z = np.eye(3)
+    return axis_angle_matrix(x, a) @ axis_angle_matrix(y, b) @ axis_angle_matrix(z, c)
 
 
 @dataclass(frozen=True)

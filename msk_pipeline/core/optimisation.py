@@ -114,9 +114,9 @@ def _validate(arms, required, capacity, pcsa, known, cost_exponent, enforce, axi
         if axis is None:
             raise MskError("enforce='movement_axis' needs an axis", field="axis")
         ax = np.asarray(axis, dtype=float)
-        ax = np.broadcast_to(ax, (F, 3)) if ax.shape in ((3,), (F, 3)) else None
-        if ax is None:
+        if ax.shape not in ((3,), (F, 3)):
             raise MskError(f"expected shape (3,) or ({F}, 3)", field="axis")
+        ax = np.broadcast_to(ax, (F, 3))
         norm = np.linalg.norm(ax, axis=1)
         if not np.all(np.isfinite(norm)) or np.any(norm < 1e-12):
             raise MskError("the movement axis must be a finite non-zero vector", field="axis")
@@ -217,7 +217,7 @@ def _dual_newton(B, b, u, p, inv2w, tol, max_iter, lam0=None):
     interior point it polishes feasible frames to the hard-constrained optimum (no
     reserve).
     """
-    F, n, k = B.shape
+    F, _, k = B.shape
     Bk, bk, ut = _lines_first(B, b, u)
     S0 = _schur([0.5 * Bj for Bj in Bk], Bk, inv2w + 1e-300)
     # Levenberg-Marquardt floor: keeps steps finite while too few lines are active
@@ -390,6 +390,7 @@ def static_optimisation(arms, required_moment, capacity, pcsa, *, known_forces=N
     tol_nm : a frame has converged when the enforced residual is below ``tol_nm (1 + |b|)`` N m.
     newton_iter : steps of the dual Newton phase (default: 8 when n > 50, else 0).
     max_iter : interior-point iterations; a frame that has not converged is flagged.
+    polish_iter : steps of each finishing Newton phase (stalled frames; hard-constraint polish).
 
     A single line that must hold 1 N m with a 0.02 m arm carries 50 N:
 
@@ -439,8 +440,8 @@ def static_optimisation(arms, required_moment, capacity, pcsa, *, known_forces=N
         if stuck.size:
             # rare frames whose interior point stalls (huge reserve multipliers): solve with a
             # 100 times lighter reserve weight, scale the multipliers up and finish by Newton
-            xr, lr, _, _, itr, cr = _interior_point(B[stuck], b[stuck], u[stuck], p, 100 * inv2w,
-                                                    (tol_p[stuck], 1e-10, 1e-13), int(max_iter))
+            _, lr, _, _, itr, cr = _interior_point(B[stuck], b[stuck], u[stuck], p, 100 * inv2w,
+                                                   (tol_p[stuck], 1e-10, 1e-13), int(max_iter))
             sel = stuck[cr]
             iters[stuck] += itr
             if sel.size:
@@ -468,12 +469,11 @@ def static_optimisation(arms, required_moment, capacity, pcsa, *, known_forces=N
         zl, zu = _bound_multipliers(x, s, u, p)
         ipm = np.flatnonzero(~polished & ipm_done)
         zl[ipm], zu[ipm] = zl_ipm[ipm], zu_ipm[ipm]
-    grad = b - np.sum(B * x[..., None], axis=1) - tau_k
+    primal = b - np.sum(B * x[..., None], axis=1) - tau_k
     active = x * scale
     reserve = np.einsum("fk,fki->fi", tau_k, dirs)
     residual = rhs3 - np.sum(arms * active[..., None], axis=1) - reserve
-    with np.errstate(divide="ignore", invalid="ignore"):
-        activation = np.where(cap > 0, active / np.where(cap > 0, cap, 1.0), 0.0)
+    activation = np.where(cap > 0, active / np.where(cap > 0, cap, 1.0), 0.0)
     # KKT of the scaled problem: r_i = dcost/dx_i - B_i . lambda; bound multipliers z >= 0
     dcost, _ = _cost_derivatives(np.maximum(x, 1e-300), p)
     r = dcost - s
@@ -485,6 +485,6 @@ def static_optimisation(arms, required_moment, capacity, pcsa, *, known_forces=N
         needs_reserve=np.linalg.norm(reserve, axis=1) > reserve_tol_nm,
         multipliers=np.einsum("fk,fki->fi", lam, dirs),
         objective=np.sum(x ** p, axis=1), iterations=iters, converged=conv,
-        kkt_primal_nm=np.max(np.abs(grad), axis=1, initial=0.0),
+        kkt_primal_nm=np.max(np.abs(primal), axis=1, initial=0.0),
         kkt_stationarity=np.max(np.abs(proj), axis=1, initial=0.0),
         kkt_complementarity=np.max(compl, axis=1, initial=0.0), enforced=dirs.copy())

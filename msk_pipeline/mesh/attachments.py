@@ -23,6 +23,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 
 from msk_pipeline.errors import MskError
+from msk_pipeline.mesh.frames import principal_axis
 
 
 @dataclass(frozen=True)
@@ -300,6 +301,14 @@ def attachment_points(nodes: SurfaceNodes, n_lines: int, *, seed: int = 0, n_ini
     return on_area
 
 
+def _assignment(cost: np.ndarray) -> np.ndarray:
+    """Column per row of the square ``cost`` matrix minimising the total cost."""
+    rows, cols = linear_sum_assignment(cost)
+    perm = np.empty(len(cost), dtype=int)
+    perm[rows] = cols
+    return perm
+
+
 def pair_min_distance(a, b) -> np.ndarray:
     """Permutation ``perm`` with ``a[i] <-> b[perm[i]]`` minimising the total Euclidean distance.
 
@@ -311,11 +320,7 @@ def pair_min_distance(a, b) -> np.ndarray:
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    cost = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
-    rows, cols = linear_sum_assignment(cost)
-    perm = np.empty(len(a), dtype=int)
-    perm[rows] = cols
-    return perm
+    return _assignment(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2))
 
 
 def assign_tori(origins, insertions, tori) -> np.ndarray:
@@ -326,11 +331,8 @@ def assign_tori(origins, insertions, tori) -> np.ndarray:
     o = np.asarray(origins, dtype=float)
     i = np.asarray(insertions, dtype=float)
     t = np.asarray(tori, dtype=float)
-    cost = (np.linalg.norm(o[:, None] - t[None], axis=2) + np.linalg.norm(t[None] - i[:, None], axis=2))
-    rows, cols = linear_sum_assignment(cost)
-    perm = np.empty(len(o), dtype=int)
-    perm[rows] = cols
-    return perm
+    return _assignment(np.linalg.norm(o[:, None] - t[None], axis=2)
+                       + np.linalg.norm(t[None] - i[:, None], axis=2))
 
 
 def order_across(points, *, prefer) -> np.ndarray:
@@ -342,8 +344,7 @@ def order_across(points, *, prefer) -> np.ndarray:
     p = np.asarray(points, dtype=float)
     if len(p) < 2:
         return np.arange(len(p))
-    _, _, vt = np.linalg.svd(p - p.mean(axis=0), full_matrices=False)
-    axis = vt[0]
+    axis = principal_axis(p)
     for d in prefer:
         c = float(axis @ np.asarray(d, float))
         if abs(c) > 0.3:

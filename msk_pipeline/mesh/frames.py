@@ -165,7 +165,7 @@ def fit_humeral_head(points, *, axis, proximal_fraction: float = 0.25, k_mad: fl
     return fit
 
 
-def anatomical_lateral(*, gh, superior, scapula_centroid, clavicle_points, side: str = "right"):
+def anatomical_lateral(*, gh, superior, scapula_centroid, clavicle_points):
     """Default lateral direction (unit, perpendicular to ``superior``), from anatomy.
 
     Bisector of two horizontal directions: scapula centroid -> GH centre (the
@@ -393,7 +393,7 @@ def build_frames(humerus: trimesh.Trimesh, scapula: trimesh.Trimesh, clavicle: t
 
     if ov.lateral is None and ov.posterior is None:
         lat = anatomical_lateral(gh=gh, superior=sup, scapula_centroid=scap_c,
-                                 clavicle_points=np.asarray(clavicle.vertices, float), side=side)
+                                 clavicle_points=np.asarray(clavicle.vertices, float))
         sources["lateral"] = "bisector of scapula->GH and clavicle axis"
     else:
         lat = ov.lateral

@@ -35,9 +35,8 @@ def edge_counts(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndar
     if faces.size == 0:
         return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
     e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    key = e[:, 0] * np.int64(max(n_vertices, 1)) + e[:, 1]
-    ukey, counts = np.unique(key, return_counts=True)
     n = np.int64(max(n_vertices, 1))
+    ukey, counts = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
     return np.stack([ukey // n, ukey % n], axis=1), counts
 
 
@@ -111,10 +110,18 @@ def mesh_metrics(mesh: trimesh.Trimesh, *, self_intersections: bool = True) -> d
     }
 
 
-def boundary_edges(mesh: trimesh.Trimesh) -> np.ndarray:
-    """Edges (k, 2) used by exactly one face."""
-    edges, counts = edge_counts(mesh.faces, len(mesh.vertices))
-    return edges[counts == 1]
+def boundary_face_edges(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Mask (m, 3) of the face edges (edge k: corner k -> k + 1) that no other face uses.
+
+    >>> boundary_face_edges(np.array([[0, 1, 2], [0, 2, 3]]), 4).tolist()
+    [[True, True, False], [False, True, True]]
+    """
+    faces = np.asarray(faces, dtype=np.int64)
+    edges, counts = edge_counts(faces, n_vertices)
+    single = edges[counts == 1]
+    n = np.int64(max(n_vertices, 1))
+    key = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 3, 2), axis=2)
+    return np.isin(key[..., 0] * n + key[..., 1], single[:, 0] * n + single[:, 1])
 
 
 def sample_points(mesh: trimesh.Trimesh, *, density_per_mm2: float = 1.0, min_points: int = 10000,
@@ -142,14 +149,9 @@ def distances_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
     out = np.empty(len(points))
     bmask = None
     if ignore_boundary:
-        b = boundary_edges(mesh)
-        if len(b):
-            n = np.int64(max(len(mesh.vertices), 1))
-            fe = np.sort(np.asarray(mesh.faces, dtype=np.int64)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 3, 2),
-                         axis=2)
-            bmask = np.isin(fe[..., 0] * n + fe[..., 1], b[:, 0] * n + b[:, 1])
-            if not bmask.any():
-                bmask = None
+        bmask = boundary_face_edges(mesh.faces, len(mesh.vertices))
+        if not bmask.any():
+            bmask = None
     verts = np.asarray(mesh.vertices)
     scale = max(float(np.ptp(verts, axis=0).max()), 1.0)
     for start in range(0, len(points), chunk):

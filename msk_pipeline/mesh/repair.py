@@ -53,9 +53,8 @@ import trimesh
 
 from msk_pipeline.config.mesh import CleanMeshOptions
 from msk_pipeline.errors import MeshError
-from msk_pipeline.mesh.metrics import (count_self_intersections, directed_hausdorff_mm, edge_counts,
-                                       face_components,
-                                       mesh_metrics)
+from msk_pipeline.mesh.metrics import (boundary_face_edges, count_self_intersections, directed_hausdorff_mm,
+                                       edge_counts, face_components, mesh_metrics)
 
 #: Faces of an equilateral triangle of unit edge per unit area: 1 / (sqrt(3) / 4).
 _FACES_PER_AREA = 4.0 / np.sqrt(3.0)
@@ -127,16 +126,11 @@ def drop_specks(mesh: trimesh.Trimesh, *, fraction: float) -> tuple[trimesh.Trim
 def boundary_loops(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
     """Directed boundary edges (k, 2) as they run in their faces, and a loop label per edge."""
     faces = np.asarray(mesh.faces, dtype=np.int64)
-    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    edges, counts = edge_counts(faces, len(mesh.vertices))
-    if not (counts == 1).any():
-        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
-    n = np.int64(max(len(mesh.vertices), 1))
-    key = np.sort(directed, axis=1)
-    single = edges[counts == 1]
-    mask = np.isin(key[:, 0] * n + key[:, 1], single[:, 0] * n + single[:, 1])
-    bedges = directed[mask]
     nv = len(mesh.vertices)
+    mask = boundary_face_edges(faces, nv).ravel()
+    if not mask.any():
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    bedges = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)[mask]
     graph = scipy.sparse.coo_matrix((np.ones(len(bedges)), (bedges[:, 0], bedges[:, 1])), shape=(nv, nv))
     _, vlabel = scipy.sparse.csgraph.connected_components(graph, directed=False)
     _, loop = np.unique(vlabel[bedges[:, 0]], return_inverse=True)
@@ -283,10 +277,10 @@ def _resample_and_check(m, reference, *, ref_volume, target_edge_mm, closed, opt
         m = decimate(m, n_faces=n_target, preserve_border=not closed)
         steps["decimated_faces"] = int(len(m.faces))
     # 5. repair
-    if closed:
-        m = meshfix_closed(m) if not repair_first else m
-    else:
+    if not closed:
         m, steps["holes_filled"] = fill_small_holes(m)
+    elif not repair_first:
+        m = meshfix_closed(m)
     if len(m.faces) == 0:
         raise _fail(name, file, "repair", "MeshFix removed every face (the surface is beyond repair)")
     # 6. smoothing without shrinking

@@ -38,6 +38,7 @@ import numpy as np
 import trimesh
 
 from msk_pipeline.core.model import A_REST
+from msk_pipeline.mesh.frames import apply, homogeneous
 
 #: Humerus of the thesis subject (Table 8.5 length, Section 8.2.3 head), mm.
 HUMERUS_LENGTH_MM = 306.0
@@ -95,10 +96,7 @@ def scan_transform() -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
     rot = Rotation.from_rotvec(np.deg2rad(SCAN_ROTVEC_DEG)).as_matrix() @ R_LPS
-    out = np.eye(4)
-    out[:3, :3] = rot
-    out[:3, 3] = SCAN_OFFSET_MM
-    return out
+    return homogeneous(rot, SCAN_OFFSET_MM)
 
 
 # -- solids ----------------------------------------------------------------------------------
@@ -152,7 +150,7 @@ def bone_solids(lines: Lines) -> dict:
     """Humerus, scapula and clavicle as manifold3d solids in the global frame (mm)."""
     g = _attachment_geometry(lines)
     parts = np.array(lines.parts)
-    top, bottom = HEAD_RADIUS_MM, HEAD_RADIUS_MM - HUMERUS_LENGTH_MM
+    bottom = HEAD_RADIUS_MM - HUMERUS_LENGTH_MM
     # humerus
     ins, n_ins = g["insertion"], g["n_ins"]
     rho = 3.0
@@ -320,10 +318,6 @@ def add_segmentation_defects(vertices: np.ndarray, faces: np.ndarray, *, rng: np
     return v, f
 
 
-def _transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
-    return np.asarray(points, dtype=float) @ matrix[:3, :3].T + matrix[:3, 3]
-
-
 def synthetic_shoulder(lines: Lines, *, seed: int = 0, raw_edge_mm: float = 1.0) -> tuple[dict, dict]:
     """Raw meshes ``{name: (vertices, faces)}`` in the scan frame (mm) and the ground truth.
 
@@ -339,7 +333,7 @@ def synthetic_shoulder(lines: Lines, *, seed: int = 0, raw_edge_mm: float = 1.0)
         v, f = to_arrays(solids[name], edge_mm=raw_edge_mm)
         clean_volumes[name] = float(solids[name].volume())
         v, f = add_segmentation_defects(v, f, rng=rng)
-        raw[name] = (_transform(v, matrix), f)
+        raw[name] = (apply(matrix, v), f)
     truth = ground_truth(lines, solids, facts, matrix, seed=seed, raw_edge_mm=raw_edge_mm)
     truth["solid_volume_mm3"] = clean_volumes
     return raw, truth
@@ -368,9 +362,9 @@ def ground_truth(lines: Lines, solids: dict, facts: dict, matrix: np.ndarray, *,
             "part": lines.parts[k],
             "origin_global_mm": g["origin"][k], "insertion_humerus_mm": lines.insertion_h[k],
             "torus_humerus_mm": lines.torus_h[k],
-            "origin_scan_mm": _transform(g["origin"][k], matrix),
-            "insertion_scan_mm": _transform(g["insertion"][k], matrix),
-            "torus_scan_mm": _transform(g["torus"][k], matrix),
+            "origin_scan_mm": apply(matrix, g["origin"][k]),
+            "insertion_scan_mm": apply(matrix, g["insertion"][k]),
+            "torus_scan_mm": apply(matrix, g["torus"][k]),
             "origin_signed_gap_to_bone_mm": o_gap[k], "insertion_signed_gap_to_bone_mm": i_gap[k],
         }
     truth = {
@@ -380,10 +374,10 @@ def ground_truth(lines: Lines, solids: dict, facts: dict, matrix: np.ndarray, *,
                              "note": "p_scan = R p_global + t; global: origin GH centre, X lateral, "
                                      "Y superior, Z posterior (mm)"},
         "gh_center_scan_mm": matrix[:3, 3],
-        "humerus_cog_scan_mm": _transform(cog_g, matrix),
+        "humerus_cog_scan_mm": apply(matrix, cog_g),
         "humerus_axis_scan": rot @ np.array([0.0, -1.0, 0.0]),
         "lateral_scan": rot[:, 0], "superior_scan": rot[:, 1], "posterior_scan": rot[:, 2],
-        "humerus_top_scan_mm": _transform([0.0, HEAD_RADIUS_MM, 0.0], matrix),
+        "humerus_top_scan_mm": apply(matrix, [0.0, HEAD_RADIUS_MM, 0.0]),
         "humerus_length_mm": HUMERUS_LENGTH_MM, "head_radius_mm": HEAD_RADIUS_MM,
         "gh_center_humerus_mm": lines.gh_h,
         "files": dict(RAW_FILES),
@@ -425,7 +419,6 @@ def raw_file_bytes(vertices: np.ndarray, faces: np.ndarray, file_type: str) -> b
 
 def large_raw_mesh(n_faces: int = 1_000_000, *, seed: int = 0) -> trimesh.Trimesh:
     """A raw humerus-like mesh of about ``n_faces`` faces with segmentation defects (benchmark input)."""
-    m3d = _m3d()
     solid = _union([
         _sphere((0.0, 0.0, 0.0), HEAD_RADIUS_MM, 64),
         _hull([_sphere((0.0, -10.0, 0.0), 19.0, 48), _sphere((0.0, -48.0, 0.0), 11.5, 48)]),
@@ -436,7 +429,6 @@ def large_raw_mesh(n_faces: int = 1_000_000, *, seed: int = 0) -> trimesh.Trimes
     # manifold3d's refinement makes about 1.23x the faces of equilateral triangles of that edge
     edge = np.sqrt(1.23 * area * 4.0 / np.sqrt(3.0) / n_faces)
     v, f = to_arrays(solid, edge_mm=edge)
-    del m3d
     rng = np.random.default_rng(seed)
     v, f = add_segmentation_defects(v, f, rng=rng, n_holes=20, n_slivers=400, n_tiny=400, n_specks=20)
     return trimesh.Trimesh(v, f, process=False, validate=False)

@@ -17,17 +17,23 @@ import pandas as pd
 from msk_pipeline.config.load import Run
 from msk_pipeline.io.manifest import RunFolder
 from msk_pipeline.io.meshes import mesh_from_bytes
+from msk_pipeline.stages.clean_mesh import BONES, STAGE as CLEAN_STAGE, mesh_name
 from msk_pipeline.validation import anatomy as A
 
-BONES = ("humerus", "scapula", "clavicle")
 
-
-def _global_mesh(folder: RunFolder, name: str, scan_to_global: np.ndarray):
-    mesh = mesh_from_bytes(folder.read_bytes(f"meshes/{name}.ply", expect_stage="clean-mesh"), "ply",
-                           label=str(folder.root / f"meshes/{name}.ply"))
-    mesh.apply_transform(scan_to_global)
-    mesh.apply_scale(1e-3)
-    return mesh
+def global_meshes(run: Run, names) -> tuple[dict, np.ndarray]:
+    """Cleaned meshes of the run folder in the global frame (m, rest pose), and the scan -> global 4x4."""
+    folder = RunFolder(run.folder)
+    frames = json.loads(folder.read_bytes("frames.json", expect_stage="attachments"))
+    to_global = np.asarray(frames["scan_to_global"], dtype=float)
+    meshes = {}
+    for name in names:
+        mesh = mesh_from_bytes(folder.read_bytes(mesh_name(name), expect_stage=CLEAN_STAGE), "ply",
+                               label=str(folder.root / mesh_name(name)))
+        mesh.apply_transform(to_global)
+        mesh.apply_scale(1e-3)
+        meshes[name] = mesh
+    return meshes, to_global
 
 
 def anatomical_checks(run: Run, paths: dict) -> dict[str, pd.DataFrame] | None:
@@ -35,13 +41,11 @@ def anatomical_checks(run: Run, paths: dict) -> dict[str, pd.DataFrame] | None:
     mc = run.subject.meshes
     if mc is None:
         return None
-    folder = RunFolder(run.folder)
-    frames = json.loads(folder.read_bytes("frames.json", expect_stage="attachments"))
-    to_global = np.asarray(frames["scan_to_global"], dtype=float)
-    bones = {b: _global_mesh(folder, b, to_global) for b in BONES}
     line_ids = [str(x) for x in paths["line_ids"]]
     parts = [str(x) for x in paths["parts"]]
-    envelopes = {p: _global_mesh(folder, p, to_global) for p in sorted(set(parts))}
+    meshes, to_global = global_meshes(run, [*BONES, *sorted(set(parts))])
+    bones = {b: meshes[b] for b in BONES}
+    envelopes = {p: meshes[p] for p in set(parts)}
     points = np.asarray(paths["points_m"])
     envelope = A.path_envelope_share(points[0], line_ids, parts, envelopes)
     penetration = A.bone_penetration(points, np.asarray(paths["rotation"]), bones, line_ids=line_ids,

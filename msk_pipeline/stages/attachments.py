@@ -17,6 +17,7 @@ and writes, through :class:`~msk_pipeline.io.manifest.RunFolder`:
 from __future__ import annotations
 
 import json
+from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
@@ -25,27 +26,22 @@ import pandas as pd
 from msk_pipeline.errors import MskError
 from msk_pipeline.io.atomic import sha256_bytes
 from msk_pipeline.io.manifest import RunFolder, config_hash
+from msk_pipeline.io.meshes import mesh_from_bytes
 from msk_pipeline.mesh import attachments as att
 from msk_pipeline.mesh.frames import ShoulderFrames, build_frames
-from msk_pipeline.mesh.pcsa import midline_length_mm, part_pcsa
+from msk_pipeline.mesh.pcsa import PartPcsa, midline_length_mm, part_pcsa
 from msk_pipeline.mesh.sections import part_section
+from msk_pipeline.stages.clean_mesh import STAGE as MESH_STAGE, footprint_mesh, mesh_jobs, mesh_name
 
 STAGE = "attachments"
-MESH_STAGE = "clean-mesh"
-BONES = ("humerus", "scapula", "clavicle")
 #: The lines of a part are numbered along their origins from anterior to posterior
 #: (global +Z), or medial to lateral when the origins spread across that (global +X).
 ORDER_PREFERENCE = ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0))
 
 
-def mesh_name(name: str) -> str:
-    """Run-folder name of a cleaned mesh."""
-    return f"meshes/{name}.ply"
-
-
 def footprint_name(part: str, end: str) -> str:
     """Run-folder name of a cleaned footprint mesh (``end`` is 'origin' or 'insertion')."""
-    return f"meshes/{part}_{end}_footprint.ply"
+    return mesh_name(footprint_mesh(part, end))
 
 
 class MeshReader:
@@ -57,11 +53,8 @@ class MeshReader:
         self._cache: dict = {}
 
     def mesh(self, name: str):
-        from msk_pipeline.io.meshes import mesh_from_bytes
-
         if name not in self._cache:
-            data = self.folder.read_bytes(name, expect_stage=MESH_STAGE)
-            self.inputs[name] = sha256_bytes(data)
+            data = self.artefact(name, expect_stage=MESH_STAGE)
             self._cache[name] = mesh_from_bytes(data, "ply", label=str(self.folder.root / name))
         return self._cache[name]
 
@@ -161,24 +154,13 @@ def compute_attachments(run, reader: MeshReader):
                               "origin_x_mm": o_g[j, 0], "origin_y_mm": o_g[j, 1], "origin_z_mm": o_g[j, 2],
                               "insertion_x_mm": i_h[j, 0], "insertion_y_mm": i_h[j, 1],
                               "insertion_z_mm": i_h[j, 2]})
-    pcsa = pd.DataFrame({"part": [r.part for r in pcsa_rows],
-                         "volume_cm3": [r.volume_cm3 for r in pcsa_rows],
-                         "length_mm": [r.length_mm for r in pcsa_rows],
-                         "pcsa_cm2": [r.pcsa_cm2 for r in pcsa_rows],
-                         "n_lines": [r.n_lines for r in pcsa_rows]})
+    pcsa = pd.DataFrame([asdict(r) for r in pcsa_rows], columns=[f.name for f in fields(PartPcsa)])
     return fr, pcsa, pd.DataFrame(line_rows)
 
 
 def input_names(run) -> list[str]:
     """Run-folder artefacts the stage reads (for freshness checks: hash them with RunFolder.hash_of)."""
-    mc = run.subject.meshes
-    names = [mesh_name(b) for b in BONES]
-    for pid, spec in mc.parts.items():
-        names.append(mesh_name(pid))
-        for end in ("origin", "insertion"):
-            if getattr(spec, end).footprint is not None:
-                names.append(footprint_name(pid, end))
-    return sorted(set(names))
+    return sorted({mesh_name(job["name"]) for job in mesh_jobs(run.subject.meshes)})
 
 
 def stage_config_hash(run) -> str:

@@ -33,6 +33,17 @@ from msk_pipeline.mesh.repair import clean_mesh
 
 STAGE = "clean-mesh"
 REPORT = "mesh_report.csv"
+BONES = ("humerus", "scapula", "clavicle")
+
+
+def mesh_name(name: str) -> str:
+    """Run-folder name of a cleaned mesh."""
+    return f"meshes/{name}.ply"
+
+
+def footprint_mesh(part: str, end: str) -> str:
+    """Name of the footprint mesh of one end ('origin' or 'insertion') of a part."""
+    return f"{part}_{end}_footprint"
 
 
 def mesh_jobs(meshes) -> list[dict]:
@@ -42,14 +53,14 @@ def mesh_jobs(meshes) -> list[dict]:
     """
     opts = meshes.clean
     jobs = [{"name": b, "file": getattr(meshes, b), "kind": "bone", "closed": True,
-             "edge_mm": opts.bone_edge_mm} for b in ("humerus", "scapula", "clavicle")]
+             "edge_mm": opts.bone_edge_mm} for b in BONES]
     for pid, spec in meshes.parts.items():
         jobs.append({"name": pid, "file": spec.mesh, "kind": "muscle", "closed": True,
                      "edge_mm": opts.muscle_edge_mm})
         for end in ("origin", "insertion"):
             footprint = getattr(spec, end).footprint
             if footprint:
-                jobs.append({"name": f"{pid}_{end}_footprint", "file": footprint, "kind": "footprint",
+                jobs.append({"name": footprint_mesh(pid, end), "file": footprint, "kind": "footprint",
                              "closed": False, "edge_mm": opts.footprint_edge_mm})
     return jobs
 
@@ -84,7 +95,7 @@ def run_clean_mesh(run) -> list[Path]:
         cleaned.append((job, mesh, digest))
     written = []
     for job, mesh, digest in cleaned:
-        written.append(folder.write_bytes(f"meshes/{job['name']}.ply", mesh_bytes(mesh), stage=STAGE,
+        written.append(folder.write_bytes(mesh_name(job["name"]), mesh_bytes(mesh), stage=STAGE,
                                           inputs={job["file"]: digest}, config_sha256=cfg))
     written.append(folder.write_csv(REPORT, pd.DataFrame(rows), stage=STAGE, inputs=inputs,
                                     config_sha256=cfg))

@@ -17,8 +17,6 @@ Evaluations are streamed to a chunked store in ``<run folder>/sensitivity_store`
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -85,15 +83,13 @@ def _global_variables(run: Run, cfg: SensitivityConfig, derived) -> list[Variabl
 
 
 def _key(kind: str, run: Run, variables, evaluator) -> str:
-    config = run.config.model_dump(mode="json")
-    config.pop("sensitivity", None)          # execution options and other studies do not matter
-    spec = {"version": __version__, "kind": kind, "config": config,
+    # execution options and other studies do not matter
+    spec = {"version": __version__, "kind": kind, "config": _without_sensitivity(run),
             "subject": run.subject.model_dump(mode="json"),
             "variables": [[v.name, v.mode, [[t.name, t.baseline, t.derived] for t in v.targets]]
                           for v in variables],
             "evaluator": f"{getattr(evaluator, '__module__', '')}.{getattr(evaluator, '__qualname__', repr(evaluator))}"}
-    text = json.dumps(spec, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return config_hash(spec)
 
 
 def plan_studies(run: Run, cfg: SensitivityConfig, *, evaluator: Callable[[Run], Any] | None = None) -> list[Study]:

@@ -10,8 +10,6 @@ run folder and ``report.html``, ``validation.csv`` and ``figures/*.png|svg`` int
 
 from __future__ import annotations
 
-import json
-
 import yaml
 from pathlib import Path
 
@@ -20,10 +18,13 @@ import pandas as pd
 
 from msk_pipeline import __version__
 from msk_pipeline.config.load import Run
-from msk_pipeline.stages.simulate import kinematics_of
-from msk_pipeline.errors import ArtefactError, MskError
+from msk_pipeline.core.model import A_REST
+from msk_pipeline.core.obstacle_set import FLAG_INACTIVE
+from msk_pipeline.errors import MskError
 from msk_pipeline.io.atomic import atomic_write_bytes, atomic_write_text, csv_bytes
 from msk_pipeline.io.manifest import RunFolder, config_hash
+from msk_pipeline.stages.model_build import build_model
+from msk_pipeline.stages.simulate import forces_for_paths, kinematics_of, paths_of
 from msk_pipeline.validation import emg as E
 from msk_pipeline.validation import plots as P
 from msk_pipeline.validation.metrics import model_curves, summarise, validate_curves
@@ -43,11 +44,14 @@ def _read_optional(folder: RunFolder, name: str):
     return folder.read_npz(name) if name.endswith(".npz") else folder.read_csv(name)
 
 
-def other_path_models(run: Run, *, with_forces: bool = True) -> tuple[pd.DataFrame, list[str]]:
-    """Lengths (and forces) of the other path models on the run's subject and movement (long table)."""
-    from msk_pipeline.stages.model_build import build_model
-    from msk_pipeline.stages.simulate import forces_for_paths, paths_of
-    notes, frames = [], []
+def other_path_models(run: Run, *, with_forces: bool = True) -> tuple[pd.DataFrame, list[str], dict[str, float]]:
+    """Lengths (and forces) of the other path models on the run's subject and movement (long table).
+
+    Also returns the notes on the path models that could not be compared and, per line, the
+    first angle [deg] at which its obstacle-set path lifts off its obstacle (NaN: never; empty
+    when the obstacle set was not computed).
+    """
+    notes, frames, lift_off = [], [], {}
     model = build_model(run)
     kin = kinematics_of(run)
     parts = np.array(model.line_parts)
@@ -57,6 +61,10 @@ def other_path_models(run: Run, *, with_forces: bool = True) -> tuple[pd.DataFra
         except (ImportError, NotImplementedError, MskError, ValueError) as exc:
             notes.append(f"path model {pm!r} not compared: {exc.__class__.__name__}: {exc}")
             continue
+        if pm == "obstacle_set":
+            off = (res.flags & FLAG_INACTIVE) != 0
+            lift_off = {lid: (float(kin.angles_deg[np.argmax(off[:, j])]) if off[:, j].any() else np.nan)
+                        for j, lid in enumerate(model.line_ids)}
         quantities = {"length": res.lengths * 1000.0}
         if with_forces:
             try:
@@ -71,13 +79,13 @@ def other_path_models(run: Run, *, with_forces: bool = True) -> tuple[pd.DataFra
                 "value": values.reshape(-1)}))
     out = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(
         columns=["path_model", "movement", "angle_deg", "line_id", "part", "quantity", "value"])
-    return out, notes
+    return out, notes, lift_off
 
 
-def path_model_differences(others: pd.DataFrame, lengths: pd.DataFrame, simulation: pd.DataFrame | None,
-                           paths: dict | None) -> pd.DataFrame:
+def path_model_differences(others: pd.DataFrame, lengths: pd.DataFrame,
+                           simulation: pd.DataFrame | None) -> pd.DataFrame:
     """Per other path model and line: the largest difference from this run's model in length (and
-    force), where it occurs, and for the obstacle set the angle where the line lifts off its obstacle."""
+    force) and the angle where it occurs."""
     own = {"length": lengths.set_index(["angle_deg", "line_id"])["length_mm"]}
     if simulation is not None:
         own["force"] = simulation.set_index(["angle_deg", "line_id"])["force_n"]
@@ -98,12 +106,14 @@ def path_model_differences(others: pd.DataFrame, lengths: pd.DataFrame, simulati
 
 
 def _poses(run: Run, paths: dict, angles=(0.0, 45.0, 90.0)):
-    """(label, points (n, K, 3), tori global (n, 3), humerus axis (2, 3)) at the frames nearest ``angles``."""
-    from msk_pipeline.stages.model_build import build_model
+    """Poses at the frames nearest ``angles``, their humerus rotations (3, 3) and the model.
+
+    A pose is (label, points (n, K, 3), tori global (n, 3), humerus axis (2, 3)).
+    """
     kin = kinematics_of(run)
     model = build_model(run)
     a = np.asarray(paths["angles_deg"], float)
-    poses = []
+    poses, rotations = [], []
     for target in angles:
         if a.size == 0 or abs(a - target).min() > 2.0:
             continue
@@ -113,7 +123,8 @@ def _poses(run: Run, paths: dict, angles=(0.0, 45.0, 90.0)):
         tori_g = None if tori is None else (np.asarray(tori[i]) - model.gh_h) @ R.T
         axis = np.stack([np.zeros(3), R @ np.array([0.0, 0.0, 0.30])])
         poses.append((f"{kin.movement} {a[i]:g} deg", np.asarray(paths["points_m"][i]), tori_g, axis))
-    return poses, model
+        rotations.append(R)
+    return poses, rotations, model
 
 
 def _plot_meshes(run: Run, rotations: list[np.ndarray], max_faces: int = 2500) -> list[dict] | None:
@@ -122,14 +133,9 @@ def _plot_meshes(run: Run, rotations: list[np.ndarray], max_faces: int = 2500) -
         return None
     import fast_simplification
 
-    from msk_pipeline.core.model import A_REST
-    from msk_pipeline.stages.anatomy import BONES, _global_mesh
-    folder = RunFolder(run.folder)
-    frames = json.loads(folder.read_bytes("frames.json", expect_stage="attachments"))
-    to_global = np.asarray(frames["scan_to_global"], dtype=float)
+    from msk_pipeline.stages.anatomy import BONES, global_meshes
     bones = {}
-    for name in BONES:
-        mesh = _global_mesh(folder, name, to_global)
+    for name, mesh in global_meshes(run, BONES)[0].items():
         v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
         if len(f) > max_faces:
             v, f = fast_simplification.simplify(v, f, target_reduction=1.0 - max_faces / len(f))
@@ -206,17 +212,15 @@ def build_figures(curves, references, others, emg_curves, model_emg, *, run: Run
                                 P.emg_versus_force(emg_curves, model_emg, part=part, title=f"EMG vs force, {part}")))
     if run is not None and paths is not None:
         try:
-            poses, model = _poses(run, paths)
+            poses, rotations, model = _poses(run, paths)
         except (MskError, KeyError, ValueError) as exc:
             notes.append(f"3-D views skipped: {exc}")
-            poses, model = [], None
+            poses, rotations, model = [], [], None
         parts = list(model.line_parts) if model is not None else []
         meshes = None
         if poses:
             try:
-                kin_p = kinematics_of(run)
-                angles = [float(label.rsplit(" ", 2)[-2]) for label, *_ in poses]
-                meshes = _plot_meshes(run, list(kin_p.at_angles(np.array(angles))))
+                meshes = _plot_meshes(run, rotations)
             except (MskError, KeyError, ValueError, ImportError) as exc:
                 notes.append(f"bones not drawn in the 3-D views: {exc}")
         if poses:
@@ -231,7 +235,6 @@ def build_figures(curves, references, others, emg_curves, model_emg, *, run: Run
                                 P.model_poses(poses, parts, title=f"{kind}: 0, 45, 90 deg",
                                               meshes_of_pose=meshes)))
         if model is not None:
-            from msk_pipeline.core.model import A_REST
             origin_h = model.origin_g @ A_REST + model.gh_h
             e = model.bone_ellipse
             figs.append(_figure("Model geometry", "fig7_13_torus_cross_section", "Torus centres and circles of "
@@ -383,28 +386,16 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     others = None
     if with_other_path_models:
         try:
-            others, more = other_path_models(run, with_forces=sim is not None)
+            others, more, lift_off = other_path_models(run, with_forces=sim is not None)
             notes += more
         except (MskError, ImportError, ValueError) as exc:
             notes.append(f"other path models not compared: {exc}")
     differences = None
     if others is not None and not others.empty:
-        differences = path_model_differences(others, lengths, sim, opt["paths.npz"])
-        if run.config.paths.model != "obstacle_set" and "obstacle_set" in set(others["path_model"]):
-            try:
-                from msk_pipeline.core.obstacle_set import FLAG_INACTIVE
-                from msk_pipeline.stages.model_build import build_model
-                from msk_pipeline.stages.simulate import paths_of
-                model = build_model(run)
-                kin = kinematics_of(run)
-                flags = paths_of(run, model, kin.rotation, path_model="obstacle_set", with_points=False).flags
-                off = (flags & FLAG_INACTIVE) != 0
-                lift = {lid: (float(kin.angles_deg[np.argmax(off[:, j])]) if off[:, j].any() else np.nan)
-                        for j, lid in enumerate(model.line_ids)}
-                differences["obstacle_lift_off_deg"] = np.where(
-                    differences["path_model"] == "obstacle_set", differences["line_id"].map(lift), np.nan)
-            except (MskError, ImportError, ValueError) as exc:
-                notes.append(f"obstacle lift-off not computed: {exc}")
+        differences = path_model_differences(others, lengths, sim)
+        if run.config.paths.model != "obstacle_set" and lift_off:
+            differences["obstacle_lift_off_deg"] = np.where(
+                differences["path_model"] == "obstacle_set", differences["line_id"].map(lift_off), np.nan)
     figures, more = build_figures(curves, references, others, emg_curves, model_emg, run=run,
                                   paths=opt["paths.npz"])
     notes += more

@@ -105,7 +105,12 @@ def bone_penetration(points: np.ndarray, rotation: np.ndarray, bones: dict, *, l
     rot = np.asarray(rotation, dtype=float)
     samples, weights = sample_polyline(pts, spacing)                  # (F, n, M, 3), (F, n, M)
     n_f, n_l, n_m = weights.shape
-    rows = []
+    cols = ["frame"] + (["angle_deg"] if angles_deg is not None else []) + \
+        ["line_id", "bone", "inside_length_mm", "max_depth_mm"]
+    index = {"frame": np.repeat(np.arange(n_f), n_l), "line_id": [line_ids[i] for i in range(n_l)] * n_f}
+    if angles_deg is not None:
+        index["angle_deg"] = np.repeat(np.asarray(angles_deg, dtype=float), n_l)
+    tables = []
     for name, mesh in bones.items():
         if name == humerus:   # p_rest = A_REST R^T p
             local = np.einsum("ij,fkj,fnmk->fnmi", A_REST, rot, samples, optimize=True)
@@ -118,19 +123,12 @@ def bone_penetration(points: np.ndarray, rotation: np.ndarray, bones: dict, *, l
             depth[ins] = _distance(mesh, flat[ins])
         ins = ins.reshape(n_f, n_l, n_m)
         depth = depth.reshape(n_f, n_l, n_m)
-        inside_len = (weights * ins).sum(axis=-1)
-        max_depth = depth.max(axis=-1)
-        for f in range(n_f):
-            for i in range(n_l):
-                row = {"frame": f, "line_id": line_ids[i], "bone": name,
-                       "inside_length_mm": float(inside_len[f, i]) * 1e3,
-                       "max_depth_mm": float(max_depth[f, i]) * 1e3}
-                if angles_deg is not None:
-                    row["angle_deg"] = float(np.asarray(angles_deg)[f])
-                rows.append(row)
-    cols = ["frame"] + (["angle_deg"] if angles_deg is not None else []) + \
-        ["line_id", "bone", "inside_length_mm", "max_depth_mm"]
-    return pd.DataFrame(rows, columns=cols)
+        table = dict(index, bone=name, inside_length_mm=(weights * ins).sum(axis=-1).ravel() * 1e3,
+                     max_depth_mm=depth.max(axis=-1).ravel() * 1e3)
+        tables.append(pd.DataFrame({c: table[c] for c in cols}))
+    if not tables:
+        return pd.DataFrame([], columns=cols)
+    return pd.concat(tables, ignore_index=True)
 
 
 def penetration_summary(table: pd.DataFrame, *, tolerance_mm: float = 0.0) -> pd.DataFrame:
@@ -140,7 +138,7 @@ def penetration_summary(table: pd.DataFrame, *, tolerance_mm: float = 0.0) -> pd
     rows = []
     for bone, g in table.groupby("bone", sort=True):
         pen = g[g["inside_length_mm"] > tolerance_mm]
-        worst = g.loc[g["max_depth_mm"].idxmax()] if len(g) else None
+        worst = g.loc[g["max_depth_mm"].idxmax()]
         rows.append({"bone": bone, "n_frames_penetrating": int(pen["frame"].nunique()),
                      "n_lines_penetrating": int(pen["line_id"].nunique()),
                      "max_inside_length_mm": float(g["inside_length_mm"].max()),

@@ -370,16 +370,3 @@ def attachments_view(origins_g_mm, insertions_h_mm, parts, line_ids, *, title: s
     _tight(fig)
     return fig
 
-
-def table_figure(df: pd.DataFrame, *, x: str, y: str, hue: str, title: str, ylabel: str | None = None):
-    """A small line plot of a tidy table (used for sensitivity results)."""
-    fig, axes = _figure(1, width=6.0, height=3.5)
-    ax = axes[0, 0]
-    for k, (name, g) in enumerate(df.groupby(hue, sort=True)):
-        ax.plot(g[x], g[y], label=str(name), color=REF_COLOURS[k % len(REF_COLOURS)])
-    ax.set_xlabel(x)
-    ax.set_ylabel(ylabel or y)
-    _legend(ax, loc="best")
-    ax.set_title(title)
-    _tight(fig)
-    return fig

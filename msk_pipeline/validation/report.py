@@ -86,7 +86,7 @@ def table_html(df: pd.DataFrame | None, *, max_rows: int = 400, digits: int = 3)
             elif isinstance(v, (int,)) and not isinstance(v, bool):
                 cells.append(f"<td>{v}</td>")
             else:
-                s = "" if v is None or (isinstance(v, float) and pd.isna(v)) else str(v)
+                s = "" if v is None else str(v)
                 cls = s if s in ("agrees", "partly", "disagrees") else "l"
                 cells.append(f'<td class="{cls}">{html.escape(s)}</td>')
         body.append("<tr>" + "".join(cells) + "</tr>")
