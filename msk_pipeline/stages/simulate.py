@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.config.load import Run
+from msk_pipeline.core.crossings import crossings_table
 from msk_pipeline.core.kinematics import Kinematics, movement_kinematics
 from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.core.moment_arms import virtual_work_moments
@@ -217,7 +218,7 @@ def simulation_tables(result: SimulationResult) -> dict[str, object]:
                "enforce": np.array(result.enforce), "movement": np.array(kin.movement)}
     return {"paths.npz": paths_npz, "lengths.csv": lengths, "simulation.npz": sim_npz,
             "simulation.csv": sim, "derived_parameters.csv": derived_table(result),
-            "diagnostics.csv": diagnostics_frame(result.diagnostics)}
+            "diagnostics.csv": diagnostics_frame(result.diagnostics), "crossings.csv": crossings_table(result)}
 
 
 def input_hashes(run: Run) -> dict[str, str]:
