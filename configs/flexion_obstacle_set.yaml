@@ -6,5 +6,5 @@ name: flexion_obstacle_set
 subject: subjects/thesis_deltoid.yaml
 movement: {kind: flexion, start_deg: 0, stop_deg: 90, step_deg: 1, duration_s: 2.0, profile: minimum_jerk}
 paths: {model: obstacle_set, bulging: false, bone_correction: false}
-dynamics: {gravity_m_s2: 9.81, cost_exponent: 3, enforce: all}
+dynamics: {gravity_m_s2: 9.81, cost_exponent: 3, enforce: movement_axis}
 output: {root: ../data/processed, reports: ../reports}

@@ -34,10 +34,10 @@ STAGES: tuple[Stage, ...] = (
     Stage("tori", "tori", "run_tori", ("tori.csv", "bone_ellipse.csv"), True,
           "Torus centres and radii from the muscle sections in the joint plane; writes tori.csv, bone_ellipse.csv."),
     Stage("simulate", "simulate", "run_simulate",
-          ("paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "derived_parameters.csv",
-           "diagnostics.csv", "crossings.csv"), False,
+          ("paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "moments.csv",
+           "derived_parameters.csv", "diagnostics.csv", "crossings.csv"), False,
           "Paths, inverse dynamics and static optimisation; writes paths.npz, lengths.csv, simulation.npz/csv, "
-          "derived_parameters.csv, diagnostics.csv, crossings.csv."),
+          "moments.csv, derived_parameters.csv, diagnostics.csv, crossings.csv."),
     Stage("moment-arms", "moment_arms", "run_moment_arms", ("moment_arms.csv",), False,
           "Moment arms by polynomial fit, finite differences and line of action; writes moment_arms.csv."),
     Stage("validate", "validate", "run_validate", ("validation.csv",), False,

@@ -85,8 +85,11 @@ class PathConfig(Model):
     model: PathModel = "torus"
     bulging: bool = True
     bone_correction: bool = True
-    torus_radius: Literal["current", "rest"] = Field(
-        default="current", description="Step II of Section 7.2 at every pose (current) or at rest only")
+    torus_radius: Literal["smooth", "current", "rest"] = Field(
+        default="smooth",
+        description="torus radius per pose: Step II of Section 7.2 made smooth through the torus-plane "
+                    "crossing (smooth, default), Step II at every pose (current) or at rest only "
+                    "(docs/interpretation.md)")
     arc_points: int = Field(default=16, ge=2, le=1000, description="points per arc in paths.npz")
     obstacles: ObstacleConfig = ObstacleConfig()
 
@@ -94,14 +97,18 @@ class PathConfig(Model):
 class DynamicsConfig(Model):
     gravity_m_s2: float = Field(default=9.81, ge=0)
     cost_exponent: float = Field(default=3.0, ge=1, description="p in sum (F/PCSA)^p (Eq. 8.1)")
-    enforce: Literal["all", "movement_axis"] = "all"
+    enforce: Literal["movement_axis", "all"] = Field(
+        default="movement_axis",
+        description="moment components the deltoid must balance: the one about the movement axis (default; "
+                    "the off-axis residual is carried by other structures) or all three (Eq. 8.1)")
     reserve_weight: float = Field(default=1.0e6, gt=0,
                                   description="penalty per (N m)^2 of reserve torque, against a muscle cost in MPa^p")
     include_passive: bool = True
-    line_moments: Literal["virtual_work", "line_of_action"] = Field(
-        default="virtual_work",
-        description="moment of a line about the GH centre per newton: -dL/dphi over three rotations "
-                    "(virtual work, default) or r x u of the line of action")
+    line_moments: Literal["line_of_action", "virtual_work"] = Field(
+        default="line_of_action",
+        description="moment of a line about the GH centre per newton: r x u of the band's tension where "
+                    "it leaves the humerus-fixed part of its path (line_of_action, default), or -dL/dphi "
+                    "over three rotations (virtual_work; counts the change of the torus with the pose)")
     passive_slack: Literal["rest_length", "table"] = Field(
         default="rest_length",
         description="length below which the passive element is slack: each line's own length at the "

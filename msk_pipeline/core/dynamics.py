@@ -80,3 +80,33 @@ def required_moment(rotation, omega, alpha, segment: Segment, gh_h, gravity_m_s2
     weight = segment.mass * gravity_vector(gravity_m_s2)
     h_dot = np.einsum("fij,fj->fi", i_gh, a) + np.cross(w, np.einsum("fij,fj->fi", i_gh, w))
     return h_dot - np.cross(r_cog, weight)
+
+
+def joint_reaction_force(rotation, omega, alpha, segment: Segment, gh_h, line_forces_n, line_dirs,
+                         gravity_m_s2=9.81) -> np.ndarray:
+    """Force (F, 3) in N that the scapula exerts on the humerus at the GH centre, global frame.
+
+    Newton's equation of the humerus: ``m a_COG = sum_i T_i u_i + m g + F_joint`` with the
+    line tensions ``T_i`` (F, n) acting along ``u_i`` (F, n, 3, the direction of each line's
+    force on the humerus where it leaves the humerus-fixed part of its path) and
+    ``a_COG = alpha x r + omega x (omega x r)``, ``r = -A gh_h``.  Reserve torques are pure
+    moments and carry no force.  This is the load on the child body that OpenSim's
+    ``JointReaction`` reports by default.
+
+    A static arm hanging with no muscle force: the joint carries the weight upwards.
+
+    >>> import numpy as np
+    >>> seg = Segment(mass=3.0, inertia_cog=np.eye(3) * 0.01)
+    >>> z = np.zeros((1, 3))
+    >>> F = joint_reaction_force(np.eye(3)[None], z, z, seg, np.array([0, 0, -0.1]),
+    ...                          np.zeros((1, 1)), np.zeros((1, 1, 3)))
+    >>> (F.round(4) + 0.0).tolist()
+    [[0.0, 29.43, 0.0]]
+    """
+    A = np.asarray(rotation, dtype=float)
+    w = np.asarray(omega, dtype=float)
+    a = np.asarray(alpha, dtype=float)
+    r = -np.einsum("fij,j->fi", A, np.asarray(gh_h, dtype=float))
+    acc = np.cross(a, r) + np.cross(w, np.cross(w, r))
+    pull = np.einsum("fn,fni->fi", np.asarray(line_forces_n, dtype=float), np.asarray(line_dirs, dtype=float))
+    return segment.mass * (acc - gravity_vector(gravity_m_s2)) - pull

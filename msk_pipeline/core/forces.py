@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.core import hill as hill_model
-from msk_pipeline.core.dynamics import required_moment
+from msk_pipeline.core.dynamics import joint_reaction_force, required_moment
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.optimisation import OptimisationResult, static_optimisation
 from msk_pipeline.errors import MskError
@@ -42,17 +42,29 @@ class ForceResult:
     capacity_n: np.ndarray             # F_L F_v: upper bound of F_CE
     active_force_n: np.ndarray         # F_CE from the optimisation
     passive_force_n: np.ndarray        # F_PE (0 when include_passive is False)
-    damping_force_n: np.ndarray        # F_DE (0 when include_passive is False)
-    total_force_n: np.ndarray          # F_CE + F_PE + F_DE (Eq. 8.2)
+    damping_force_n: np.ndarray        # F_DE bounded below by -F_PE (0 when include_passive is False)
+    total_force_n: np.ndarray          # F_CE + F_PE + F_DE (Eq. 8.2), >= 0
     activation: np.ndarray             # N_a = F_CE / capacity (Eq. 6.7), 0 where capacity is 0
     required_moment_nm: np.ndarray     # (F, 3) global, about the GH centre
     reserve_nm: np.ndarray             # (F, 3) reserve torques
     residual_nm: np.ndarray            # (F, 3) required - muscles - reserve
+    muscle_moment_nm: np.ndarray       # (F, 3) sum of the line tensions' moments about the GH centre
     needs_reserve: np.ndarray          # (F,) bool
     converged: np.ndarray              # (F,) bool
     optimisation: OptimisationResult
     derived_parameters: pd.DataFrame   # name, part, value, unit (Table 8.7 derived rows)
     enforce: str = "all"               # which moment components were imposed
+    joint_reaction_n: np.ndarray | None = None   # (F, 3) force of the scapula on the humerus, global
+
+    @property
+    def reserve_share(self) -> np.ndarray:
+        """|reserve| / |required moment| per frame (F,); 0 where nothing is required."""
+        return _share(self.reserve_nm, self.required_moment_nm)
+
+    @property
+    def residual_share(self) -> np.ndarray:
+        """|residual| / |required moment| per frame (F,): the part carried by other structures."""
+        return _share(self.residual_nm, self.required_moment_nm)
 
     # short names read by msk_pipeline.sensitivity.parameters.forces_of
     @property
@@ -62,6 +74,11 @@ class ForceResult:
     @property
     def active_n(self) -> np.ndarray:
         return self.active_force_n
+
+
+def _share(part_nm: np.ndarray, whole_nm: np.ndarray) -> np.ndarray:
+    whole = np.linalg.norm(whole_nm, axis=-1)
+    return np.divide(np.linalg.norm(part_nm, axis=-1), whole, out=np.zeros_like(whole), where=whole > 0)
 
 
 def line_velocities(time_s, lengths_m) -> np.ndarray:
@@ -131,7 +148,7 @@ def _check(time_s, rotation, omega, alpha, lengths, arms, n):
 def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_m, arms, *,
                   gravity_m_s2=9.81, cost_exponent=3.0, enforce="all", axis=None,
                   reserve_weight=1.0e6, reserve_tol_nm=1.0e-3,
-                  include_passive=True) -> ForceResult:
+                  include_passive=True, action_dir=None) -> ForceResult:
     """Hill forces, required moment and optimal active forces for a movement.
 
     Parameters
@@ -146,13 +163,19 @@ def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_
         see :func:`msk_pipeline.core.optimisation.static_optimisation`.
     include_passive : when False, the passive and damping forces are zero (the
         equilibrium is carried by the contractile forces alone).
+    action_dir : (F, n, 3) direction of each line's force on the humerus (global); when given,
+        the joint reaction force is computed (:func:`.dynamics.joint_reaction_force`).
+
+    A line only pulls: the damping force (negative while the line shortens, Eq. 6.13) is
+    bounded below by ``-F_PE``, so the passive branch (PE and DE in parallel) never pushes
+    and the total ``F_CE + F_PE + F_DE`` is never negative (docs/interpretation.md).
     """
     n = model.n_lines
     t, L, a = _check(time_s, rotation, omega, alpha, lengths_m, arms, n)
     v = line_velocities(t, L)
     hf = hill_model.hill_forces(L, v, model.hill)
     if include_passive:
-        passive, damping = hf.passive_n, hf.damping_n
+        passive, damping = hf.passive_n, np.maximum(hf.damping_n, -hf.passive_n)
     else:
         passive = np.zeros_like(L)
         damping = np.zeros_like(L)
@@ -160,11 +183,17 @@ def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_
     opt = static_optimisation(a, m_req, hf.capacity_n, model.pcsa, known_forces=passive + damping,
                               cost_exponent=cost_exponent, enforce=enforce, axis=axis,
                               reserve_weight=reserve_weight, reserve_tol_nm=reserve_tol_nm)
+    total = opt.active_n + passive + damping
+    reaction = None
+    if action_dir is not None:
+        reaction = joint_reaction_force(rotation, omega, alpha, model.segment, model.gh_h, total, action_dir,
+                                        gravity_m_s2)
     return ForceResult(
         time_s=t, velocity_m_s=v, force_length_n=hf.force_length_n,
         force_velocity=hf.force_velocity, capacity_n=hf.capacity_n,
         active_force_n=opt.active_n, passive_force_n=passive, damping_force_n=damping,
-        total_force_n=opt.active_n + passive + damping, activation=opt.activation,
+        total_force_n=total, activation=opt.activation,
         required_moment_nm=m_req, reserve_nm=opt.reserve_nm, residual_nm=opt.residual_nm,
+        muscle_moment_nm=np.einsum("fn,fni->fi", total, a),
         needs_reserve=opt.needs_reserve, converged=opt.converged, optimisation=opt,
-        derived_parameters=derived_parameters(model), enforce=str(enforce))
+        derived_parameters=derived_parameters(model), enforce=str(enforce), joint_reaction_n=reaction)

@@ -62,6 +62,55 @@ def _torus_lengths(origin_h, insertion_h, centres, radius) -> np.ndarray:
     return _torus_sides(origin_h, insertion_h, centres, radius)[2]
 
 
+TORUS_RADIUS_RULES = ("smooth", "current", "rest")
+
+
+def radius_rule(height, rest_height, rule: str = "smooth") -> np.ndarray:
+    """Torus radius as a function of the origin's height ``h`` over the torus plane.
+
+    ``rest_height`` is ``h0``, the height at rest (Step II of Section 7.2 gives
+    ``R = |h0|`` there).  Rules (docs/interpretation.md, "Torus radius through
+    the torus-plane crossing"):
+
+    * ``smooth`` (default): ``R = 2 |h0| h^2 / (h0^2 + h^2)``, equal to Step II
+      at rest in value and slope, never above ``|h|`` (no origin inside its
+      wrapping sphere) and flat at ``h = 0``, so that length and moment arm
+      stay continuous when the origin crosses the torus plane;
+    * ``current``: ``R = |h|``, Step II at every pose (kinks the length at the
+      crossing);
+    * ``rest``: ``R = |h0|`` at every pose.
+
+    >>> import numpy as np
+    >>> radius_rule(np.array([0.02, 0.0, -0.01]), 0.02).round(6).tolist()
+    [0.02, 0.0, 0.008]
+    """
+    h = np.asarray(height, dtype=float)
+    h0 = np.abs(np.asarray(rest_height, dtype=float))
+    if rule == "smooth":
+        den = h0 * h0 + h * h
+        return np.divide(2.0 * h0 * h * h, den, out=np.zeros(np.broadcast(h, h0).shape), where=den > 0)
+    if rule == "current":
+        return np.abs(h) + 0.0 * h0
+    if rule == "rest":
+        return np.broadcast_to(h0, np.broadcast(h, h0).shape).copy()
+    raise ValueError(f"torus_radius must be one of {TORUS_RADIUS_RULES}, not {rule!r}")
+
+
+def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth") -> np.ndarray:
+    """Torus radius (F, n) of every line at the poses of ``origin_h`` (F, n, 3), humerus frame.
+
+    The rule acts on the origin's height over the torus plane; the result is
+    scaled by the model's radius over Step II at rest (1 unless a radius was
+    given explicitly), so an explicit radius keeps its effect.
+    """
+    if rule == "rest":
+        return np.broadcast_to(model.torus_radius, origin_h.shape[:2])
+    rest_h = model.origin_rest_h[:, 2] - model.torus_h[:, 2]
+    rest_dz = np.abs(rest_h)
+    scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=rest_dz > 0)
+    return radius_rule(origin_h[..., 2] - model.torus_h[:, 2], rest_h, rule) * scale
+
+
 def rest_lengths(model: ShoulderModel, path_model: str = "torus") -> np.ndarray:
     """Lengths (n,) at the rest position (L_orig of Step III, Section 7.2)."""
     if path_model == "torus":
@@ -73,15 +122,13 @@ def rest_lengths(model: ShoulderModel, path_model: str = "torus") -> np.ndarray:
 
 def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str = "torus",
                   bulging: bool = True, bone_correction_on: bool = True, arc_points: int = 8,
-                  obstacles=None, with_points: bool = True, torus_radius: str = "current") -> PathResult:
+                  obstacles=None, with_points: bool = True, torus_radius: str = "smooth") -> PathResult:
     """Paths for humerus orientations ``rotation`` (F, 3, 3).
 
     ``with_points=False`` skips the polylines (``points`` is then empty), which
     the hot paths (moment-arm perturbations, sensitivity) do not need.
-    ``torus_radius="current"`` takes Step II of Section 7.2 at every frame (the
-    origin's distance from the torus plane in the current pose), ``"rest"``
-    keeps the radius of the rest pose (``model.torus_radius``); see
-    docs/interpretation.md.
+    ``torus_radius`` is the rule of :func:`radius_rule` (``"smooth"``,
+    ``"current"`` or ``"rest"``); see docs/interpretation.md.
 
     >>> from msk_pipeline.core.model import A_REST
     >>> import numpy as np
@@ -115,16 +162,7 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
         tori = np.array(c)
     elif path_model == "torus":
         centres = np.broadcast_to(model.torus_h, origin_h.shape)
-        if torus_radius == "current":
-            # Step II at this pose, scaled by the model's radius over Step II at rest (1 unless
-            # a radius was given explicitly), so an explicit radius keeps its effect
-            rest_dz = np.abs(model.origin_rest_h[:, 2] - model.torus_h[:, 2])
-            scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=rest_dz > 0)
-            radius = np.abs(origin_h[..., 2] - model.torus_h[:, 2]) * scale
-        elif torus_radius == "rest":
-            radius = np.broadcast_to(model.torus_radius, origin_h.shape[:2])
-        else:
-            raise ValueError(f"torus_radius must be 'current' or 'rest', not {torus_radius!r}")
+        radius = pose_radius(model, origin_h, torus_radius)
         if bulging:
             l_all = _torus_lengths(np.concatenate([model.origin_rest_h[None], origin_h]), model.insertion_h, model.torus_h,
                                    np.concatenate([model.torus_radius[None], radius]))   # L_orig, then L

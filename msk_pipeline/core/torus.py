@@ -116,6 +116,12 @@ def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
     travel = np.where(sweep < 0, -1.0, 1.0)
     direction = (travel * np.sin(theta_q))[..., None] * e1
     direction[..., 2] -= travel * np.cos(theta_q)
+    flat = R <= 0.0
+    if flat.any():
+        # a radius of zero (the origin in the torus plane under the smooth radius rule): the wrap is
+        # the straight segment to C, whose direction back to P is P's own
+        norm = np.linalg.norm(p_t, axis=-1, keepdims=True)
+        direction = np.where(flat[..., None], p_t / np.where(norm > 0, norm, 1.0), direction)
     flags = inside.astype(np.int64) * FLAG_INSIDE + on_axis.astype(np.int64) * FLAG_ON_AXIS
     return WrapSide(straight=straight, arc=arc, tangent_point=q_t, direction=direction,
                     arc_start=theta_q, arc_sweep=sweep, sphere_center=centre, e1=e1, flags=flags)

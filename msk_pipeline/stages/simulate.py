@@ -133,7 +133,8 @@ def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: Pat
         arms = paths.arms
     return muscle_forces(model, kin.time_s, kin.rotation, kin.omega, kin.alpha, paths.lengths, arms,
                          gravity_m_s2=d.gravity_m_s2, cost_exponent=d.cost_exponent, enforce=d.enforce,
-                         axis=kin.axis, reserve_weight=d.reserve_weight, include_passive=d.include_passive)
+                         axis=kin.axis, reserve_weight=d.reserve_weight, include_passive=d.include_passive,
+                         action_dir=paths.action_dir)
 
 
 def simulate_model(run: Run, model: ShoulderModel, *, with_points: bool = True) -> SimulationResult:
@@ -192,6 +193,33 @@ def derived_table(result: SimulationResult) -> pd.DataFrame:
     return pd.concat([pd.DataFrame(rows), result.forces.derived_parameters], ignore_index=True)
 
 
+def moments_table(result: SimulationResult) -> pd.DataFrame:
+    """Per frame: required, muscle, reserve and residual moments about the GH centre (global, and
+    along the movement axis), their shares, and the gleno-humeral joint reaction force.
+
+    The residual is what the enforced equations leave to other structures (with
+    ``enforce: movement_axis``, the off-axis moment the rotator cuff and the joint carry).
+    The joint reaction is the force of the scapula on the humerus; the scapula is fixed, so
+    its frame is the global frame of the thesis.
+    """
+    kin, f = result.kinematics, result.forces
+    axis = np.broadcast_to(np.asarray(kin.axis, dtype=float), (kin.n_frames, 3))
+    cols: dict[str, np.ndarray] = {"movement": np.repeat(kin.movement, kin.n_frames), "angle_deg": kin.angles_deg,
+                                   "time_s": kin.time_s}
+    for name, m in (("required", f.required_moment_nm), ("muscle", f.muscle_moment_nm),
+                    ("reserve", f.reserve_nm), ("residual", f.residual_nm)):
+        for k, ax in enumerate("xyz"):
+            cols[f"{name}_{ax}_nm"] = m[:, k]
+        cols[f"{name}_axis_nm"] = np.einsum("fi,fi->f", m, axis)
+    cols["reserve_share"] = f.reserve_share
+    cols["residual_share"] = f.residual_share
+    if f.joint_reaction_n is not None:
+        for k, ax in enumerate("xyz"):
+            cols[f"joint_reaction_{ax}_n"] = f.joint_reaction_n[:, k]
+        cols["joint_reaction_n"] = np.linalg.norm(f.joint_reaction_n, axis=1)
+    return pd.DataFrame(cols)
+
+
 def simulation_tables(result: SimulationResult) -> dict[str, object]:
     """The artefacts of a simulation as data frames and array dicts."""
     kin, model, paths, f = result.kinematics, result.model, result.paths, result.forces
@@ -199,7 +227,10 @@ def simulation_tables(result: SimulationResult) -> dict[str, object]:
     reserve_norm = np.linalg.norm(f.reserve_nm, axis=1)
     sim = _long(kin, model, {"length_mm": paths.lengths * 1e3, "force_n": f.total_force_n,
                              "active_force_n": f.active_force_n, "passive_force_n": f.passive_force_n,
-                             "activation": f.activation, "reserve_moment_nm": reserve_norm})
+                             "activation": f.activation, "reserve_moment_nm": reserve_norm,
+                             "reserve_share": f.reserve_share,
+                             "residual_moment_nm": np.linalg.norm(f.residual_nm, axis=1),
+                             "residual_share": f.residual_share})
     isb_points = np.einsum("ij,fnkj->fnki", TO_ISB, paths.points)
     paths_npz = {"angles_deg": kin.angles_deg, "time_s": kin.time_s, "lengths_m": paths.lengths,
                  "points_m": paths.points, "points_isb_m": isb_points, "tori_h_m": paths.tori_h,
@@ -216,8 +247,12 @@ def simulation_tables(result: SimulationResult) -> dict[str, object]:
                "residual_nm": f.residual_nm, "needs_reserve": f.needs_reserve, "tori_h_m": paths.tori_h,
                "line_ids": np.array(model.line_ids), "parts": np.array(model.line_parts),
                "enforce": np.array(result.enforce), "movement": np.array(kin.movement)}
+    if f.joint_reaction_n is not None:
+        sim_npz["joint_reaction_n"] = f.joint_reaction_n
+    sim_npz["muscle_moment_nm"] = f.muscle_moment_nm
     return {"paths.npz": paths_npz, "lengths.csv": lengths, "simulation.npz": sim_npz,
-            "simulation.csv": sim, "derived_parameters.csv": derived_table(result),
+            "simulation.csv": sim, "moments.csv": moments_table(result),
+            "derived_parameters.csv": derived_table(result),
             "diagnostics.csv": diagnostics_frame(result.diagnostics), "crossings.csv": crossings_table(result)}
 
 
