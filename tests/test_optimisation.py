@@ -262,6 +262,9 @@ def test_muscle_forces_pipeline_equilibrium():
     hp = model.hill
     f_pe = hill.passive_force(L, hp.f_max, hp.c_pe, hp.l_ofib, hp.pe_max)
     f_de = hill.damping_force(line_velocities(t, L), hill.derive(hp).k_de)
+    # ... the damping of a shortening line bounded by the passive force, so that no line pushes
+    assert (f_de < -f_pe).any()
+    f_de = np.maximum(f_de, -f_pe)
     np.testing.assert_allclose(res.total_force_n, res.active_force_n + f_pe + f_de, rtol=1e-12, atol=1e-12)
     # equilibrium about the movement axis with all Hill forces
     m_lines = np.einsum("fn,fn->f", res.total_force_n, arms[:, :, 2])

@@ -252,7 +252,7 @@ def _euler_zxz(a, b, c):
 
 @settings(max_examples=120, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow])
 @given(path_models(), st.lists(rotations, min_size=1, max_size=3), st.booleans(), st.booleans(),
-       st.sampled_from(["current", "rest"]))
+       st.sampled_from(["smooth", "current", "rest"]))
 def test_paths_are_finite_and_never_shorter_than_the_via_point_bound(model, eulers, bulging, bone, radius):
     from msk_pipeline.core.model import A_REST
     from msk_pipeline.core.paths import compute_paths

@@ -117,6 +117,7 @@ def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
     direction = (travel * np.sin(theta_q))[..., None] * e1
     direction[..., 2] -= travel * np.cos(theta_q)
     flat = R <= 0.0
+    flat &= np.linalg.norm(p_t, axis=-1) > 0.0
     if flat.any():
         # a radius of zero (the origin in the torus plane under the smooth radius rule): the wrap is
         # the straight segment to C, whose direction back to P is P's own
