@@ -225,3 +225,21 @@ def test_rest_lengths_are_those_of_step_two(thesis_model):
         at_rest = compute_paths(thesis_model, A_REST[None], path_model="torus", bulging=False,
                                 with_points=False, torus_radius=rule).lengths[0]
         assert np.allclose(at_rest, rest_lengths(thesis_model), atol=1e-12)
+
+
+@pytest.mark.parametrize("movement", sorted(MOVEMENTS))
+def test_line_of_action_moment_arm_continuous_through_each_crossing(subject_model, movement):
+    """The moment arm the dynamics uses (r x u about the movement axis) has no jump at the crossing:
+    at a 0.01-degree step its slope stays within its own largest slope between 1-degree frames
+    plus 6 mm per degree (a jump of J mm would show as a slope of 100 J mm per degree)."""
+    kin = _kin(movement)
+
+    def geom(k):
+        return compute_paths(subject_model, k.rotation, path_model="torus", with_points=False).arms @ k.axis * 1e3
+
+    coarse = np.abs(np.diff(geom(kin), axis=0)).max(axis=0)
+    for j, theta_c in _crossings(subject_model, kin):
+        fine = _kin(movement, step_deg=0.01, start_deg=max(theta_c - 0.5, kin.angles_deg[0]),
+                    stop_deg=min(theta_c + 0.5, kin.angles_deg[-1]))
+        slope = np.abs(np.diff(geom(fine)[:, j])) / 0.01
+        assert slope.max() <= coarse[j] + STEP_BOUND_MM_PER_DEG, (subject_model.line_ids[j], theta_c, slope.max())
