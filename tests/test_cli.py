@@ -22,6 +22,7 @@ import yaml
 from click.testing import CliRunner
 
 from msk_pipeline.cli import cli
+from msk_pipeline.pipeline import STAGE_BY_NAME
 
 ROOT = Path(__file__).resolve().parents[1]
 SUBJECT = ROOT / "configs" / "subjects" / "thesis_deltoid.yaml"
@@ -29,6 +30,8 @@ MSK = Path(sys.executable).with_name("msk")
 #: files a run folder holds besides artefacts
 NOT_ARTEFACTS = {"msk.log", ".msk.lock"}
 TINY_MOVEMENT = {"kind": "abduction", "start_deg": 0, "stop_deg": 90, "step_deg": 10}
+#: artefacts the simulate stage declares (and writes)
+N_SIMULATE = len(STAGE_BY_NAME["simulate"].outputs)
 
 
 # -- helpers shared by the robustness tests -------------------------------------------------------
@@ -109,7 +112,7 @@ def test_quiet_default_and_verbose_levels(tmp_path):
     cfg = write_run(tmp_path)
     default = invoke("simulate", cfg)
     assert default.exit_code == 0, default.output
-    assert "simulate: wrote 6 artefact(s)" in default.stderr
+    assert f"simulate: wrote {N_SIMULATE} artefact(s)" in default.stderr
     assert str(tmp_path / "processed" / "t" / "paths.npz") not in default.stderr   # debug detail hidden
 
     quiet = invoke("-q", "simulate", cfg)
@@ -129,7 +132,7 @@ def test_run_log_has_command_versions_timings_and_errors(tmp_path):
     log = (tmp_path / "processed" / "t" / "msk.log").read_text()
     assert "command: msk" in log
     assert re.search(r"versions: msk-pipeline \S+, python \S+, numpy \S+", log)
-    assert re.search(r"simulate: wrote 6 artefact\(s\) in \d+\.\d+ s", log)
+    assert re.search(rf"simulate: wrote {N_SIMULATE} artefact\(s\) in \d+\.\d+ s", log)
     assert re.search(r"done in \d+\.\d+ s", log)
     # a failing stage is logged too (the log is appended to, one block per command)
     (tmp_path / "processed" / "t" / "paths.npz").unlink()
