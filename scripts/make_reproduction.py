@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.io.manifest import RunFolder
+from msk_pipeline.validation import scorecard as S
 
 ROOT = Path(__file__).resolve().parents[1]
 PROCESSED = ROOT / "data" / "processed"
@@ -184,6 +185,256 @@ def section_sensitivity(lines: list[str]) -> None:
     lines.append("")
 
 
+# --- scorecard against the thesis (Section 8.6, Table 9.1) ---------------------------------------
+
+PATH_MODELS = ("torus", "via_point", "straight", "obstacle_set")
+#: path models whose lines pass through a torus centre: the torus-plane crossing is a feature of their geometry
+TORUS_PLANE_MODELS = ("torus", "via_point")
+
+
+def thesis_run(movement: str, reading: str = ""):
+    from msk_pipeline.config.load import load_run_config
+    return load_run_config(ROOT / "configs" / f"thesis_{movement}{reading}.yaml")
+
+
+def origins_of(model) -> pd.DataFrame:
+    o = pd.DataFrame(model.origin_g * 1000.0, columns=["origin_x_mm", "origin_y_mm", "origin_z_mm"])
+    return o.assign(line_id=list(model.line_ids), part=list(model.line_parts))
+
+
+def crossings_of(run, model, movement: str) -> tuple[pd.DataFrame, str]:
+    """The run's crossings.csv when present, else the closed form from the model's global origins."""
+    c = load(run.config.name, "crossings.csv")
+    if c is not None:
+        return c, "crossings.csv"
+    m = run.config.movement
+    return S.crossings_from_origins(origins_of(model), movement, start_deg=m.start_deg, stop_deg=m.stop_deg), \
+        "closed form"
+
+
+def path_model_tables(run, model, path_model: str) -> dict[str, pd.DataFrame] | None:
+    """lengths, moment_arms, simulation of one path model: the run's artefacts for its own model, else
+    computed in memory through the library (simulate_model, moment_arm_table) with ``paths.model`` set."""
+    from msk_pipeline.stages.moment_arms import moment_arm_table
+    from msk_pipeline.stages.simulate import simulate_model, simulation_tables
+
+    if path_model == run.config.paths.model:
+        t = {k: load(run.config.name, f"{k}.csv") for k in ("lengths", "moment_arms", "simulation")}
+        return None if any(v is None for v in t.values()) else t
+    cfg = run.config.model_copy(update={"paths": run.config.paths.model_copy(update={"model": path_model})})
+    other = run.with_config(cfg)
+    tables = simulation_tables(simulate_model(other, model, with_points=False))
+    return {"lengths": tables["lengths.csv"], "simulation": tables["simulation.csv"],
+            "moment_arms": moment_arm_table(other, model)}
+
+
+def mark(hit: bool) -> str:
+    return "✓" if hit else "✗"
+
+
+def section_scorecard(lines: list[str]) -> None:
+    from msk_pipeline.stages.model_build import build_model
+
+    runs, models, crossings, source = {}, {}, {}, {}
+    for mov in S.MOVEMENTS:
+        if load(f"thesis_{mov}", "simulation.csv") is None:
+            return
+        runs[mov] = thesis_run(mov)
+        models[mov] = build_model(runs[mov])
+        crossings[mov], source[mov] = crossings_of(runs[mov], models[mov], mov)
+    cards = {}
+    for pm in PATH_MODELS:
+        tables = {mov: path_model_tables(runs[mov], models[mov], pm) for mov in S.MOVEMENTS}
+        if any(t is None for t in tables.values()):
+            continue
+        cards[pm] = S.scorecard(tables, crossings=crossings, use_crossing=pm in TORUS_PLANE_MODELS)
+    own = runs["abduction"].config.paths.model
+    lines.append("## Scorecard against the thesis (Section 8.6, Table 9.1)\n")
+    lines.append(
+        "Every checkable statement of Section 8.6 and Table 9.1, scored on the runs `thesis_abduction` and "
+        f"`thesis_flexion` (path model `{own}`: their artefacts) and on the other path models of the same "
+        "subject and movements, computed in memory through the library (`stages.simulate.simulate_model`, "
+        "`stages.moment_arms.moment_arm_table` with `paths.model` set). Statements and rules: "
+        "`msk_pipeline/validation/scorecard.py`. **The numbers depend on the mechanics of `core/` when the "
+        "runs were made** (torus-radius rule, line moments, forces); regenerate with `make run`.\n")
+    lines.append(
+        "Rules. *Roles* (24 = 12 lines × 2 movements): the sign of the moment arm `moment_arm_fd_mm` (−dL/dθ of "
+        "the path by central differences at each angle; the 4th-order polynomial of Section 8.5 would spread the "
+        "sign change at θc over neighbouring angles) at **every** angle, against the role Section 8.6 states. "
+        "Hit = it agrees at every angle (“all”), or every angle that disagrees lies past the line's torus-plane "
+        f"crossing θc (from θc − {S.CROSSING_TOL_DEG:g}°, the angle grid; “past θc”); the crossing excuses only "
+        "the path models whose lines pass through the torus centre (torus, via point). *Lengths* (24): "
+        "shortened = length at 90° below the length at 0°. *Forces*: a peak value agrees within "
+        f"{S.REL_TOL:.0%}, a peak angle within {S.ANGLE_TOL_DEG:g}°, “not active” = peak force below "
+        f"{S.INACTIVE_N} N (the project's reproduction tolerances, docs/notes/validation.md); force = "
+        "`force_n`, the line's total force (what Figs. 8.11 and 8.15 plot). θc: "
+        + ", ".join(f"{m} from {source[m]}" for m in S.MOVEMENTS) + ".\n")
+    lines.append("### Totals per path model\n")
+    rows = []
+    for pm, card in cards.items():
+        t = card["totals"].iloc[0]
+        rows.append([pm, f"{int(t['abduction_of_10'])}/10", f"{int(t['flexion_of_7'])}/7",
+                     f"{int(t['roles_of_24'])}/24", f"{t['mean_fraction_roles']:.3f}",
+                     f"{int(t['lengths_of_24'])}/24", f"{int(t['table_9_1_of_6'])}/6"])
+    lines.append(table(rows, ["path model", "abduction forces (A1-A10)", "flexion forces (F1-F7)",
+                              "roles (all angles or past θc)", "mean share of angles with the stated sign",
+                              "lengths", "Table 9.1"]))
+    lines.append("")
+    # force statements
+    lines.append("### Force statements (the 10 of abduction, the 7 of flexion) and Table 9.1\n")
+    lines.append(f"Model values and reasons for `{own}`; the other path models' hits on the right.\n")
+    ref = cards[own]["forces"]
+    others = [pm for pm in cards if pm != own]
+    rows = []
+    for k, r in ref.iterrows():
+        rows.append([r["id"], r["quote"], r["reading"], r["model"], r["thesis"] or "—",
+                     mark(r["hit"]) + (f" {r['reason']}" if r["reason"] else "")]
+                    + [mark(cards[pm]["forces"].loc[k, "hit"]) for pm in others])
+    lines.append(table(rows, ["id", "thesis", "reading", f"model ({own})", "thesis value", "hit / reason",
+                              *others]))
+    lines.append("\nF1 leaves AC4 and AC6 out of the rivals of the clavicular part because F4-F5 state them "
+                 "comparable; Table 9.1's CL 36.60 N is itself 19 % below Section 8.6.2's “almost 45 N” (F2).\n")
+    # roles
+    lines.append("### Roles at every angle (Section 8.6, “Muscle Moment Arms”)\n")
+    for mov in S.MOVEMENTS:
+        lines.append(f"{S.ROLE_QUOTES[mov]}\n")
+    ref = cards[own]["roles"]
+    rows = []
+    for k, r in ref.iterrows():
+        tc = f"{r['crossing_deg']:.1f}" if np.isfinite(r["crossing_deg"]) else "—"
+        verdict = (mark(r["hit"]) + (" all" if r["how"].startswith("agrees") else " past θc" if r["hit"] else "")
+                   + (f" {r['reason']}" if r["reason"] else ""))
+        rows.append([r["movement"], r["line_id"], r["stated_role"], f"{r['fraction_agree']:.2f}", tc, verdict]
+                    + [f"{cards[pm]['roles'].loc[k, 'fraction_agree']:.2f} {mark(cards[pm]['roles'].loc[k, 'hit'])}"
+                       for pm in others])
+    lines.append(table(rows, ["movement", "line", "stated", f"share of angles ({own})", "θc deg",
+                              "hit / reason", *[f"{pm} share, hit" for pm in others]]))
+    lines.append("")
+    # lengths
+    lines.append("### Shortening and lengthening (Section 8.6, “Actual Muscle Length”)\n")
+    for mov in S.MOVEMENTS:
+        lines.append(f"{S.LENGTH_QUOTES[mov]}\n")
+    ref = cards[own]["lengths"]
+    rows = []
+    for k, r in ref.iterrows():
+        rows.append([r["movement"], r["line_id"], r["stated"], f"{r['change_mm']:+.1f}",
+                     mark(r["hit"]) + (f" {r['reason']}" if r["reason"] else "")]
+                    + [f"{cards[pm]['lengths'].loc[k, 'change_mm']:+.1f} {mark(cards[pm]['lengths'].loc[k, 'hit'])}"
+                       for pm in others])
+    lines.append(table(rows, ["movement", "line", "stated", f"L(90°) − L(0°) mm ({own})", "hit / reason",
+                              *[f"{pm} mm, hit" for pm in others]]))
+    lines.append("")
+    section_proof(lines, models)
+
+
+def section_proof(lines: list[str], models: dict) -> None:
+    """Why the peaks at 90 deg (abduction) and 82 deg (flexion) are out of reach, with theta_c per line."""
+    lines.append("### Why the thesis's late force peaks are out of reach: the geometric zero at θc\n")
+    lines.append(
+        "Claim. For the via-point path (origin O → torus centre C → insertion I, C and I fixed to the humerus) "
+        "the moment arm about the movement axis n is exactly zero at the angle θc where O crosses the torus "
+        "plane Π, and has the opposite sign after it; for every origin lateral of the GH centre (abduction) or "
+        "anterior of it (flexion), θc < 90° whatever the origin's vertical offset.\n\n"
+        "Proof. Put the GH centre at 0. The segment C→I is fixed to the humerus and exerts no moment on it; "
+        "with unit tension the segment O→C pulls C towards O, so the moment arm is "
+        "m = (C × u)·n with u = (O − C)/|O − C|, i.e. m = det[n, C, O] / |O − C| (the same as −dL/dθ, "
+        "since dC/dθ = n × C). Π is the plane of the humerus through the GH centre perpendicular to its long "
+        "axis (Section 8.2.3); C lies in Π (bulging and the bone correction move C within Π); the movement axis "
+        "passes through the GH centre perpendicular to the long axis (abduction about Z, flexion about X), so n "
+        "lies in Π as well. Write O = O_Π + h ν with ν the proximal normal of Π and h the origin's height over Π: "
+        "det[n, C, O_Π] = 0 (three vectors of a plane), so **m = h · det[n, C, ν] / |O − C|**. At θc, h = 0 and "
+        "m = 0 exactly. det[n, C, ν] depends only on C in the humerus frame: it is c_x (the torus centre's "
+        "lateral coordinate) in abduction and −c_y (its anterior coordinate) in flexion, so it keeps its sign "
+        "through the movement, and m changes sign with h. With the Step II radius (R = the origin's height, "
+        "Section 7.2) the torus shrinks to C at θc, so the torus path is the via-point path there. "
+        "The height is h = y cos θ − x sin θ in abduction and h = y cos θ + z sin θ in flexion (O = (x, y, z), "
+        "X lateral, Y superior, Z posterior). For x > 0 (lateral) and y > 0, h = 0 at θc = atan(y/x) < 90° for "
+        "every y, and h(90°) = −x < 0; for z < 0 (anterior), θc = atan(y/|z|) < 90° and h(90°) = z < 0. "
+        "(If y ≤ 0 the origin starts below Π and the line never elevates.) So at 90° of abduction every "
+        "lateral line with a lateral torus centre, and at 90° of flexion every anterior line with an anterior "
+        "torus centre, is a depressor: a force that only pulls cannot peak there as an elevator, and with "
+        "positive moment arms only up to θc the optimiser's largest forces come at or before θc. Raising the "
+        "origins (the offset of docs/interpretation.md) moves θc later but never to 90°; reaching 82° in "
+        "flexion needs y ≥ |z| tan 82° = 7.1 |z|. Checked numerically by "
+        "`tests/test_scorecard.py::test_via_point_moment_arm_is_zero_at_the_closed_form_crossing` "
+        "(|m| < 1e-6 m at θc, m < 0 three degrees later). ∎\n")
+    readings = {"default (offset fitted)": models}
+    try:
+        from msk_pipeline.stages.model_build import build_model
+        readings["literal Table 8.2"] = {m: build_model(thesis_run(m, "_literal")) for m in S.MOVEMENTS}
+    except Exception as exc:                                     # the literal configs are optional
+        lines.append(f"(literal reading not computed: {exc})\n")
+    rows = []
+    base = models["abduction"]
+    for j, lid in enumerate(base.line_ids):
+        c = (base.torus_h[j] - base.gh_h) * 1000.0
+        row = [lid]
+        for name, ms in readings.items():
+            o = ms["abduction"].origin_g[j] * 1000.0
+            abd = S.crossing_angles(o[None], "abduction")[0]
+            flx = S.crossing_angles(o[None], "flexion")[0]
+            row += [f"({o[0]:.1f}, {o[1]:.1f}, {o[2]:.1f})", "—" if np.isnan(abd) else f"{abd:.1f}",
+                    "—" if np.isnan(flx) else f"{flx:.1f}"]
+        o = base.origin_g[j] * 1000.0
+        need = f"{abs(o[2]) * np.tan(np.radians(82.0)):.0f}" if o[2] < 0 else "—"
+        row += [f"{c[0]:+.1f}", f"{-c[1]:+.1f}", need]
+        rows.append(row)
+    header = ["line"]
+    for name in readings:
+        header += [f"origin mm, {name}", "θc abduction deg", "θc flexion deg"]
+    header += ["torus c_x mm (lateral)", "torus −c_y mm (anterior)", "y needed for θc = 82° in flexion, mm"]
+    lines.append("θc of each line from the tables (Table 8.2 origins, global frame, closed form; “—”: no "
+                 "crossing in 0-90°) and the torus-centre coordinates (Table 8.4, relative to the GH centre) that "
+                 "fix the sign of det[n, C, ν]:\n")
+    lines.append(table(rows, header))
+    lines.append("")
+
+
+def section_emg_skill(lines: list[str]) -> None:
+    """EMG skill scores, Pearson r and part order per path model, from the thesis runs' validation.csv."""
+    frames = [v for v in (load(f"thesis_{m}", "validation.csv") for m in S.MOVEMENTS) if v is not None]
+    if not frames:
+        return
+    v = pd.concat(frames, ignore_index=True)
+    v = v[v["source"] == "seth2019_emg"]
+    if "path_model" not in v or not v["quantity"].eq("emg_skill_vs_sin").any():
+        return
+    v = v.assign(path_model=v["path_model"].fillna(""), part=v["part"].fillna(""))
+    val = v.set_index(["movement", "part", "path_model", "quantity"])["model_value"]
+    models = [pm for pm in PATH_MODELS if (v["path_model"] == pm).any()]
+    lines.append("## EMG: skill against model-free baselines (Section 9.5)\n")
+    lines.append(
+        "Normalised part force (sum of the part's lines / its maximum over 0-90°) against the normalised "
+        "Seth 2019 envelopes (3 unloaded trials; middle, anterior, posterior deltoid for AC, CL, SC), per path "
+        "model (the run's own from simulation.csv, the others from the forces `validate` computes in memory). "
+        "r = Pearson r; SS = MSE skill score 1 − MSE(model)/MSE(baseline) against a sin θ ramp (SS_sin) and "
+        "against the movement-axis component of the required moment (SS_M); SS > 0 beats the baseline "
+        "(docs/interpretation.md, “EMG skill”). The baselines' own r is what a curve with no muscle model in it "
+        "scores. Rows of validation.csv (`emg_skill_vs_sin`, `emg_skill_vs_moment`, `emg_pearson_r_force`, "
+        "`emg_order_agreement`, `emg_order_kendall_tau`; column `path_model`).\n")
+    rows = []
+    for mov in S.MOVEMENTS:
+        for part in E_PARTS:
+            row = [mov, part, f"{val.get((mov, part, '', 'emg_pearson_r_sin'), np.nan):.2f}",
+                   f"{val.get((mov, part, '', 'emg_pearson_r_moment'), np.nan):.2f}"]
+            for pm in models:
+                row.append(" / ".join(f"{val.get((mov, part, pm, q), np.nan):+.2f}" for q in
+                                      ("emg_pearson_r_force", "emg_skill_vs_sin", "emg_skill_vs_moment")))
+            rows.append(row)
+    lines.append(table(rows, ["movement", "part", "r of sin θ", "r of the moment",
+                              *[f"{pm}: r / SS_sin / SS_M" for pm in models]]))
+    lines.append("\nOrder of the three parts per 5° bin against the EMG's (share of bins with the same strict "
+                 "order / mean Kendall τ):\n")
+    rows = [[mov] + [f"{val.get((mov, '', pm, 'emg_order_agreement'), np.nan):.2f} / "
+                     f"{val.get((mov, '', pm, 'emg_order_kendall_tau'), np.nan):+.2f}" for pm in models]
+            for mov in S.MOVEMENTS]
+    lines.append(table(rows, ["movement", *models]))
+    lines.append("")
+
+
+E_PARTS = ("AC", "CL", "SC")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default=str(ROOT / "docs" / "reproduction.md"))
@@ -198,6 +449,8 @@ def main() -> None:
     section_lengths(lines)
     section_roles(lines)
     section_forces(lines)
+    section_scorecard(lines)
+    section_emg_skill(lines)
     section_sensitivity(lines)
     Path(args.out).write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {args.out}")

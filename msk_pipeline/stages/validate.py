@@ -281,8 +281,21 @@ def offending_lines_figure(run: Run, paths: dict, penetration: pd.DataFrame, tol
                                  meshes=meshes[0] if meshes else None))
 
 
-def emg_rows(cmp: pd.DataFrame) -> pd.DataFrame:
-    """Rows of validation.csv from the EMG comparison (Section 9.5): Pearson r and onsets per part."""
+def emg_rows(cmp: pd.DataFrame, *, run: Run | None = None, emg_curves: dict | None = None,
+             simulation: pd.DataFrame | None = None, others: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Rows of validation.csv from the EMG comparison (Section 9.5), each with its ``path_model``.
+
+    Always: Pearson r of the run's part force and activation, with the onsets, per part.  Given
+    ``emg_curves`` (movement -> :func:`~msk_pipeline.validation.emg.mean_emg_curves`) and
+    ``simulation`` (simulation.csv), also, for the run's path model and for each path model in
+    ``others`` (forces of :func:`other_path_models`): the MSE skill score of the normalised part force
+    against a sin(theta) ramp (``emg_skill_vs_sin``) and against the movement-axis component of the
+    required moment of ``run``'s simulation.npz (``emg_skill_vs_moment``), and the order of the three
+    parts per angle bin against the EMG's (``emg_order_agreement``, ``emg_order_kendall_tau``); and the
+    baselines' own Pearson r (``emg_pearson_r_sin``, ``emg_pearson_r_moment``, path_model '').
+    """
+    own = run.config.paths.model if run is not None else ""
+    cite = "Seth et al. 2019, CC BY 4.0"
     rows = []
     for r in cmp[cmp["line_id"].isna() | (cmp["line_id"] == "")].itertuples() if "line_id" in cmp else []:
         for quantity, value in (("emg_pearson_r_force", r.pearson_r_force),
@@ -292,9 +305,69 @@ def emg_rows(cmp: pd.DataFrame) -> pd.DataFrame:
                          "n_points": r.n_bins, "fraction_inside": r.onoff_agreement,
                          "peak_angle_model_deg": r.onset_force_deg, "peak_angle_ref_deg": r.onset_emg_deg,
                          "verdict": "agrees" if value >= 0.7 else "partly" if value >= 0.3 else "disagrees",
+                         "path_model": own,
                          "caveat": "Pearson r of the normalised part force (or activation) and the normalised "
                                    "EMG envelope over elevation; fraction_inside = on/off agreement; peak_angle_* "
-                                   "= onset angles (model, EMG); Seth et al. 2019, CC BY 4.0"})
+                                   f"= onset angles (model, EMG); {cite}"})
+    if not emg_curves or simulation is None:
+        return pd.DataFrame(rows)
+    moment = None
+    if run is not None and (Path(run.folder) / "simulation.npz").exists():
+        npz = RunFolder(run.folder).read_npz("simulation.npz")
+        moment = E.axis_moment_curve(npz["angles_deg"], npz["required_moment_nm"], kinematics_of(run).axis)
+    forces = {own: simulation}
+    if others is not None and len(others):
+        f = others[others["quantity"] == "force"]
+        forces.update({pm: g.rename(columns={"value": "force_n"}) for pm, g in f.groupby("path_model", sort=True)})
+    skill_note = ("MSE skill score 1 - MSE(model, EMG) / MSE(baseline, EMG) of the normalised part force at the EMG "
+                  "bins (> 0: better than the baseline; docs/interpretation.md, 'EMG skill'); peak_angle_* = onset "
+                  f"angles (model, EMG); {cite}")
+    for mov in sorted(set(simulation["movement"]) & set(emg_curves)):
+        baselines_done = False
+        for pm, table in forces.items():
+            curves = E.force_curves_of(table, movement=mov)
+            skill = E.skill_against_baselines(emg_curves[mov], curves, movement=mov, moment=moment)
+            for s in skill.itertuples():
+                base = {"source": "seth2019_emg", "role": "validation", "movement": mov, "part": s.part,
+                        "line_id": "", "units": "-", "n_points": s.n_bins, "path_model": pm,
+                        "peak_angle_model_deg": s.onset_force_deg, "peak_angle_ref_deg": s.onset_emg_deg}
+                quantities = [("emg_skill_vs_sin", s.skill_vs_sin, skill_note.replace("baseline", "sin(theta)"))]
+                if "skill_vs_moment" in skill:
+                    quantities.append(("emg_skill_vs_moment", s.skill_vs_moment,
+                                       skill_note.replace("baseline", "required movement-axis moment")))
+                if pm != own:
+                    quantities.append(("emg_pearson_r_force", s.pearson_r_force,
+                                       f"Pearson r of the normalised part force and the normalised EMG; {cite}"))
+                for quantity, value, note in quantities:
+                    verdict = ("agrees" if value > 0 else "disagrees") if quantity.startswith("emg_skill") else \
+                        "agrees" if value >= 0.7 else "partly" if value >= 0.3 else "disagrees"
+                    rows.append({**base, "quantity": quantity, "model_value": value,
+                                 "verdict": verdict if np.isfinite(value) else "n/a", "caveat": note})
+                if not baselines_done:
+                    for b in ("sin", "moment"):
+                        if f"pearson_r_{b}" in skill:
+                            value = getattr(s, f"pearson_r_{b}")
+                            rows.append({**base, "path_model": "", "peak_angle_model_deg": np.nan,
+                                         "quantity": f"emg_pearson_r_{b}", "model_value": value,
+                                         "verdict": "agrees" if value >= 0.7 else "partly" if value >= 0.3
+                                         else "disagrees",
+                                         "caveat": f"Pearson r of the baseline ({'sin(theta)' if b == 'sin' else 'required movement-axis moment'}"
+                                                   f", normalised) and the normalised EMG: what r gives a model-free curve; {cite}"})
+            baselines_done = True
+            order = E.order_agreement(emg_curves[mov], curves, movement=mov)
+            for quantity, value in (("emg_order_agreement", order["fraction_same_order"]),
+                                    ("emg_order_kendall_tau", order["mean_kendall_tau"])):
+                good = value >= (0.8 if quantity == "emg_order_agreement" else 0.6)
+                fair = value >= (0.4 if quantity == "emg_order_agreement" else 0.2)
+                rows.append({"source": "seth2019_emg", "role": "validation", "movement": mov, "part": "",
+                             "line_id": "", "quantity": quantity, "units": "-", "model_value": value,
+                             "n_points": order["n_bins"], "path_model": pm,
+                             "verdict": "n/a" if not np.isfinite(value) else "agrees" if good else
+                             "partly" if fair else "disagrees",
+                             "caveat": "order of the normalised part forces AC, CL, SC against the normalised EMG "
+                                       "of the middle, anterior, posterior deltoid per 5-deg bin: "
+                                       + ("share of bins with the same strict order" if quantity.endswith("agreement")
+                                          else "mean Kendall tau-b over the bins") + f"; {cite}"})
     return pd.DataFrame(rows)
 
 
@@ -380,8 +453,6 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     elif sim is None:
         notes.append("simulation.csv missing: forces and the EMG comparison are not validated")
 
-    if emg_cmp is not None and not emg_cmp.empty:
-        metrics = pd.concat([metrics, emg_rows(emg_cmp)], ignore_index=True)
 
     others = None
     if with_other_path_models:
@@ -396,6 +467,9 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
         if run.config.paths.model != "obstacle_set" and lift_off:
             differences["obstacle_lift_off_deg"] = np.where(
                 differences["path_model"] == "obstacle_set", differences["line_id"].map(lift_off), np.nan)
+    if emg_cmp is not None and not emg_cmp.empty:
+        metrics = pd.concat([metrics, emg_rows(emg_cmp, run=run, emg_curves=emg_curves, simulation=sim,
+                                               others=others)], ignore_index=True)
     figures, more = build_figures(curves, references, others, emg_curves, model_emg, run=run,
                                   paths=opt["paths.npz"])
     notes += more

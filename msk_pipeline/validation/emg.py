@@ -384,3 +384,116 @@ def compare_emg(emg_curves: pd.DataFrame, model_curves: pd.DataFrame, *, movemen
     if not out.empty:
         out["onset_difference_deg"] = out["onset_force_deg"] - out["onset_emg_deg"]
     return out
+
+
+# --- skill against baselines, order of the parts (docs/interpretation.md, "EMG skill") -------------
+
+PARTS = ("AC", "CL", "SC")
+
+
+def axis_moment_curve(angles_deg, required_moment_nm, axis) -> pd.DataFrame:
+    """The required moment's component about the movement axis: columns ``angle_deg, moment_nm``."""
+    m = np.asarray(required_moment_nm, float) @ np.asarray(axis, float)
+    return pd.DataFrame({"angle_deg": np.asarray(angles_deg, float), "moment_nm": m})
+
+
+def baseline_curves(angles_deg, moment: pd.DataFrame | None = None) -> dict[str, np.ndarray]:
+    """Baseline curves at ``angles_deg``, normalised like the model's curves (to their maximum over the
+    movement, then sampled): ``sin`` (sin theta, whose maximum over 0-90 deg is 1) and, given ``moment``
+    (:func:`axis_moment_curve`), ``moment`` (the movement-axis moment / its maximum).
+
+    >>> baseline_curves([30.0, 87.5])["sin"].round(6).tolist()
+    [0.5, 0.999048]
+    """
+    x = np.asarray(angles_deg, float)
+    out = {"sin": np.sin(np.radians(x))}
+    if moment is not None and len(moment):
+        m = moment.sort_values("angle_deg")
+        out["moment"] = np.interp(x, m["angle_deg"], normalise_to_max(m["moment_nm"].to_numpy(float)))
+    return out
+
+
+def mse_skill(model, reference, baseline) -> float:
+    """MSE skill score ``1 - MSE(model, reference) / MSE(baseline, reference)`` over the finite points.
+
+    1: the model matches the reference; 0: no better than the baseline; < 0: worse
+    (Murphy 1988).  NaN when the baseline matches the reference exactly or no point is finite.
+
+    >>> mse_skill([1.0, 2.0], [1.0, 2.0], [0.0, 0.0]), mse_skill([0.0, 0.0], [1.0, 2.0], [0.0, 0.0])
+    (1.0, 0.0)
+    """
+    m, r, b = (np.asarray(v, float) for v in (model, reference, baseline))
+    ok = np.isfinite(m) & np.isfinite(r) & np.isfinite(b)
+    den = float(np.mean((b[ok] - r[ok]) ** 2)) if ok.any() else 0.0
+    if den <= 0:
+        return float("nan")
+    return 1.0 - float(np.mean((m[ok] - r[ok]) ** 2)) / den
+
+
+def _at_bins(model_curves: pd.DataFrame, part: str, x: np.ndarray) -> np.ndarray:
+    m = model_curves[(model_curves["part"] == part) & (model_curves["line_id"] == "")].sort_values("angle_deg")
+    if m.empty:
+        return np.full(len(x), np.nan)
+    inside = (x >= m["angle_deg"].min()) & (x <= m["angle_deg"].max())
+    return np.where(inside, np.interp(x, m["angle_deg"], m["force_norm"].to_numpy(float)), np.nan)
+
+
+def skill_against_baselines(emg_curves: pd.DataFrame, model_curves: pd.DataFrame, *, movement: str,
+                            moment: pd.DataFrame | None = None, on_threshold: float = 0.2) -> pd.DataFrame:
+    """Per part: Pearson r and MSE of the normalised part force, of each baseline, and the skill.
+
+    All curves are normalised to their maximum over the range and taken at the EMG bin centres.
+    Columns: movement, part, n_bins, pearson_r_force, mse_force, onset_force_deg, onset_emg_deg and,
+    per baseline b (``sin``, ``moment``): pearson_r_<b>, mse_<b>, skill_vs_<b>.
+    """
+    rows = []
+    for part in PARTS:
+        e = emg_curves[emg_curves["part"] == part].sort_values("angle_deg")
+        if e.empty:
+            continue
+        x, y = e["angle_deg"].to_numpy(float), e["emg_norm"].to_numpy(float)
+        f = _at_bins(model_curves, part, x)
+        row = {"movement": movement, "part": part, "n_bins": int(np.isfinite(f).sum()),
+               "pearson_r_force": _pearson(f, y), "mse_force": float(np.nanmean((f - y) ** 2)),
+               "onset_force_deg": _onset(x, f, on_threshold), "onset_emg_deg": _onset(x, y, on_threshold)}
+        for name, b in baseline_curves(x, moment).items():
+            row[f"pearson_r_{name}"] = _pearson(b, y)
+            row[f"mse_{name}"] = float(np.nanmean((b - y) ** 2))
+            row[f"skill_vs_{name}"] = mse_skill(f, y, b)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def order_agreement(emg_curves: pd.DataFrame, model_curves: pd.DataFrame, *, movement: str) -> dict:
+    """Order of the three parts' normalised curves per EMG bin, model against EMG.
+
+    Per bin where all six values are finite: Kendall's tau-b of the model's three values against
+    the EMG's (middle, anterior, posterior deltoid for AC, CL, SC).  Returns ``movement, n_bins,
+    fraction_same_order`` (bins with tau = 1: the same strict order) and ``mean_kendall_tau``.
+    """
+    from scipy.stats import kendalltau
+
+    e = emg_curves[emg_curves["part"].isin(PARTS)].pivot_table(index="angle_deg", columns="part",
+                                                               values="emg_norm")
+    e = e.reindex(columns=list(PARTS))
+    x = e.index.to_numpy(float)
+    m = np.column_stack([_at_bins(model_curves, p, x) for p in PARTS])
+    taus = []
+    for k in range(len(x)):
+        a, b = m[k], e.to_numpy(float)[k]
+        if not (np.isfinite(a).all() and np.isfinite(b).all()):
+            continue
+        t = kendalltau(a, b).statistic if np.ptp(a) > 0 and np.ptp(b) > 0 else np.nan
+        taus.append(t)
+    taus = np.asarray(taus, float)
+    ok = np.isfinite(taus)
+    return {"movement": movement, "n_bins": int(len(taus)),
+            "fraction_same_order": float(np.mean(np.isclose(taus, 1.0))) if len(taus) else float("nan"),
+            "mean_kendall_tau": float(taus[ok].mean()) if ok.any() else float("nan")}
+
+
+def force_curves_of(forces: pd.DataFrame, *, movement: str) -> pd.DataFrame:
+    """:func:`model_part_curves` of a table without activations (``movement, angle_deg, line_id,
+    part, force_n``): the activation curves are NaN."""
+    sim = forces.assign(activation=np.nan) if "activation" not in forces else forces
+    return model_part_curves(sim, movement=movement)
