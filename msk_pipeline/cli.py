@@ -83,6 +83,21 @@ def _report_diagnostics(ctx: Context, stage: str, diag) -> None:
                               f"first: {diag.items[0]['message']}")
 
 
+def _report_notes(run, stage: str) -> None:
+    """Informational warnings: properties of the data read from a stage's artefacts.
+
+    Unlike diagnostics they are not degenerate numerics, so ``--strict`` ignores them.  The
+    simulate stage's are the torus-plane crossings of crossings.csv, one line per movement.
+    """
+    if stage != "simulate" or not (run.folder / "crossings.csv").is_file():
+        return
+    from msk_pipeline.core.crossings import crossing_warnings
+    from msk_pipeline.io.manifest import RunFolder
+
+    for line in crossing_warnings(RunFolder(run.folder).read_csv("crossings.csv", expect_stage="simulate")):
+        log.warning("warning: %s: %s", stage, line)
+
+
 def _report_recorded(ctx: Context, run, stage) -> None:
     """Warnings of a stage that is up to date, as recorded by its last run."""
     from msk_pipeline.pipeline import recorded_diagnostics
@@ -118,6 +133,7 @@ def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = Tr
                     continue
                 if not force and is_fresh(run, stage):
                     log.info("%s: up to date", name)
+                    _report_notes(run, name)
                     _report_recorded(ctx, run, stage)
                     continue
                 log.debug("%s: running", name)
@@ -125,6 +141,7 @@ def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = Tr
                 log.info("%s: wrote %d artefact(s) in %.2f s to %s", name, len(written), seconds, run.folder)
                 for path in written:
                     log.debug("  %s", path)
+                _report_notes(run, name)
                 _report_diagnostics(ctx, name, diag)
         log.debug("done in %.2f s", time.perf_counter() - t0)
     except MskError as exc:

@@ -18,6 +18,7 @@ import pandas as pd
 
 from msk_pipeline import __version__
 from msk_pipeline.config.load import Run
+from msk_pipeline.core.crossings import crossed, crossing_angles
 from msk_pipeline.core.model import A_REST
 from msk_pipeline.core.obstacle_set import FLAG_INACTIVE
 from msk_pipeline.errors import MskError
@@ -27,15 +28,20 @@ from msk_pipeline.stages.model_build import build_model
 from msk_pipeline.stages.simulate import forces_for_paths, kinematics_of, paths_of
 from msk_pipeline.validation import emg as E
 from msk_pipeline.validation import plots as P
-from msk_pipeline.validation.metrics import model_curves, summarise, validate_curves
+from msk_pipeline.validation.metrics import (PATH_MODEL_CORRIDOR, PATH_MODEL_METHOD, VERDICT_RULES, model_curves,
+                                             moment_arms_from_lengths, path_model_corridor_shares, summarise,
+                                             validate_curves)
 from msk_pipeline.validation.references import DEFAULT_REFERENCE_DIR, load_references
 from msk_pipeline.validation.report import Figure, ReportContent, render_report, report_date
 
 STAGE = "validate"
 REPO = Path(__file__).resolve().parents[2]
-OPTIONAL = ("moment_arms.csv", "simulation.csv", "derived_parameters.csv", "paths.npz")
+OPTIONAL = ("moment_arms.csv", "simulation.csv", "derived_parameters.csv", "paths.npz", "crossings.csv")
 SENSITIVITY = ("sensitivity_oat.csv", "sensitivity_sobol.csv", "sensitivity_morris.csv")
-OTHER_PATH_MODELS = ("straight", "via_point", "obstacle_set")
+#: the shipped path models; a run is compared with the ones it does not use
+PATH_MODELS = ("torus", "via_point", "straight", "obstacle_set")
+CROSSING_CAPTION = (" Diamonds (in the line's colour) mark where each line's origin crosses its torus plane "
+                    "(crossings.csv): past that angle the via-point moment arm of the subject's data changes sign.")
 
 
 def _read_optional(folder: RunFolder, name: str):
@@ -45,7 +51,7 @@ def _read_optional(folder: RunFolder, name: str):
 
 
 def other_path_models(run: Run, *, with_forces: bool = True) -> tuple[pd.DataFrame, list[str], dict[str, float]]:
-    """Lengths (and forces) of the other path models on the run's subject and movement (long table).
+    """Lengths (and forces) of the path models the run does not use, on its subject and movement (long table).
 
     Also returns the notes on the path models that could not be compared and, per line, the
     first angle [deg] at which its obstacle-set path lifts off its obstacle (NaN: never; empty
@@ -55,7 +61,7 @@ def other_path_models(run: Run, *, with_forces: bool = True) -> tuple[pd.DataFra
     model = build_model(run)
     kin = kinematics_of(run)
     parts = np.array(model.line_parts)
-    for pm in OTHER_PATH_MODELS:
+    for pm in (m for m in PATH_MODELS if m != run.config.paths.model):
         try:
             res = paths_of(run, model, kin.rotation, path_model=pm, with_points=False)
         except (ImportError, NotImplementedError, MskError, ValueError) as exc:
@@ -151,25 +157,35 @@ FORMATS = ("png", "svg")
 
 
 def _figure(section, name, caption, fig) -> Figure:
+    """A report figure; one that marks torus-plane crossings says so in its caption and lists them."""
+    markers = tuple(P.crossing_markers(fig))
     b = P.figure_bytes(fig, FORMATS)
-    return Figure(section=section, name=name, caption=caption, png=b["png"], svg=b.get("svg"))
+    return Figure(section=section, name=name, caption=caption + (CROSSING_CAPTION if markers else ""),
+                  png=b["png"], svg=b.get("svg"), markers=markers)
 
 
 def build_figures(curves, references, others, emg_curves, model_emg, *, run: Run | None = None,
-                  paths: dict | None = None) -> tuple[list[Figure], list[str]]:
-    """All figures of the report for the movements present in ``curves``."""
+                  paths: dict | None = None, crossings: pd.DataFrame | None = None,
+                  model_arms: pd.DataFrame | None = None) -> tuple[list[Figure], list[str]]:
+    """All figures of the report for the movements present in ``curves``.
+
+    ``crossings`` (crossings.csv) puts a marker at each line's torus-plane crossing on every
+    moment-arm and force figure; ``model_arms`` (moment arms of every path model, with a
+    ``path_model`` column; the first model is the run's) adds the moment arms of the path models.
+    """
     figs, notes = [], []
     movements = sorted(curves["movement"].unique())
     mnum = {"abduction": ("8_11", "8_12", "8_13"), "flexion": ("8_15", "8_16", "8_17")}
     for mov in movements:
         have = set(curves.loc[curves["movement"] == mov, "quantity"])
+        cross = crossing_angles(crossings[crossings["movement"] == mov]) if crossings is not None else {}
         if "force" in have:
             figs.append(_figure("Muscle forces", f"fig9_3_forces_{mov}", f"Line forces in {mov} against the "
                                 "Seth 2019 RMR part-force band (a model estimate: activation x F0, humerothoracic "
                                 "angle); black: part total. Thesis Fig. 9.3 used literature corridors [2,70,96,98,110].",
                                 P.curves_in_corridors(curves, references, movement=mov, quantity="force",
                                                       title=f"Muscle forces, {mov}", sources=["seth2019_rmr_tsm"],
-                                                      model_aggregate="part_sum")))
+                                                      model_aggregate="part_sum", crossings=cross)))
         if "moment_arm" in have:
             num = "9_6" if mov == "abduction" else "9_7"
             figs.append(_figure("Moment arms", f"fig{num}_moment_arms_{mov}", f"Moment arms in {mov} (+ elevates) "
@@ -177,7 +193,7 @@ def build_figures(curves, references, others, emg_curves, model_emg, *, run: Run
                                 "(mean +/- SD; shoulders after reverse arthroplasty: loose band only).",
                                 P.curves_in_corridors(curves, references, movement=mov, quantity="moment_arm",
                                                       title=f"Moment arms, {mov}", sources=["opensim_4models"],
-                                                      point_sources=["ackland2010_rtsa"])))
+                                                      point_sources=["ackland2010_rtsa"], crossings=cross)))
         if "length_rel0" in have:
             figs.append(_figure("Muscle lengths", f"lengths_rel0_opensim_{mov}", f"Relative lengths in {mov} "
                                 "against each OpenSim model (bands over the model's elements of the part).",
@@ -197,13 +213,26 @@ def build_figures(curves, references, others, emg_curves, model_emg, *, run: Run
                                     "torus-obstacle lines (blue) against the other path models of the same subject "
                                     "(grey corridors).",
                                     P.versus_path_models(curves, others, movement=mov, quantity="force",
-                                                         title=f"Forces vs other path models, {mov}")))
+                                                         title=f"Forces vs other path models, {mov}",
+                                                         crossings=cross)))
+        if model_arms is not None and (model_arms["movement"] == mov).any():
+            own = model_arms["path_model"].iloc[0]
+            figs.append(_figure("Other path models", f"moment_arms_path_models_{mov}", "Moment arms of the "
+                                f"{own} lines (blue) against the other path models of the same subject (grey "
+                                "corridors) and the pooled corridor of four OpenSim models (orange); "
+                                f"{PATH_MODEL_METHOD}.",
+                                P.versus_path_models(model_arms[model_arms["path_model"] == own],
+                                                     model_arms[model_arms["path_model"] != own], movement=mov,
+                                                     quantity="moment_arm", crossings=cross, references=references,
+                                                     sources=[PATH_MODEL_CORRIDOR],
+                                                     title=f"Moment arms of the path models, {mov}")))
         for q, num in zip(("force", "length", "moment_arm"), mnum.get(mov, ("", "", ""))):
             if q in have:
                 name = f"fig{num}_{q}_per_line_{mov}" if num else f"{q}_per_line_{mov}"
                 figs.append(_figure("Results per line", name, f"{q.replace('_', ' ')} of every line in {mov}.",
                                     P.lines_per_part(curves, movement=mov, quantity=q,
-                                                     title=f"{q.replace('_', ' ')} per line, {mov}")))
+                                                     title=f"{q.replace('_', ' ')} per line, {mov}",
+                                                     crossings=cross if q != "length" else None)))
     if model_emg:
         for part, num in (("AC", "9_9"), ("CL", "9_10"), ("SC", "9_11")):
             figs.append(_figure("EMG", f"fig{num}_emg_{part}", f"Normalised EMG of the {P.PART_NAMES[part]} deltoid "
@@ -258,6 +287,76 @@ def _reproduction(metrics: pd.DataFrame) -> pd.DataFrame:
             "ref_max", "verdict", "caveat"]
     out = r[cols].rename(columns={"ref_value": "thesis_value", "ref_min": "thesis_min", "ref_max": "thesis_max"})
     return out.reset_index(drop=True)
+
+
+def path_model_arms(lengths: pd.DataFrame, others: pd.DataFrame | None, own: str) -> pd.DataFrame:
+    """Moment arms of every path model (``path_model`` column, the run's own ``own`` first), all by
+    :data:`~msk_pipeline.validation.metrics.PATH_MODEL_METHOD` from their lengths."""
+    keys = ["movement", "angle_deg", "line_id", "part"]
+    frames = [lengths[keys].assign(path_model=own, quantity="length", value=lengths["length_mm"].to_numpy(float))]
+    if others is not None and len(others):
+        frames.append(others[others["quantity"] == "length"])
+    arms = moment_arms_from_lengths(pd.concat(frames, ignore_index=True))
+    order = {pm: k for k, pm in enumerate([own, *PATH_MODELS])}
+    return arms.sort_values("path_model", key=lambda c: c.map(order), kind="stable").reset_index(drop=True)
+
+
+def _range(values) -> str:
+    v = np.asarray(values, float)
+    return f"{v.min():+.0f}" if np.isclose(v.min(), v.max(), atol=0.5) else f"{v.min():+.0f} to {v.max():+.0f}"
+
+
+def crossing_headline(run: Run, crossings: pd.DataFrame | None, shares: pd.DataFrame, model_arms: pd.DataFrame,
+                      references: pd.DataFrame) -> list[str]:
+    """What the top of the report says when the run passes a prime mover's torus-plane crossing (else nothing).
+
+    Names the lines and angles, gives every path model's corridor share past the crossing
+    (``moment_arm_corridor_share_past_crossing``) and says which one stays inside the corridor
+    (share >= the ``corridor_agrees`` verdict threshold), with the moment arms at the last angle.
+    """
+    c = crossed(crossings, prime_movers_only=True) if crossings is not None else None
+    if c is None or c.empty:
+        return []
+    m = run.config.movement
+    movement = str(c["movement"].iloc[0])
+    names = ", ".join(f"{r.line_id} ({float(r.crossing_deg):.1f} deg)"
+                      for r in c.sort_values("crossing_deg").itertuples())
+    text = [f"Torus-plane crossing: in this run ({movement}, {m.start_deg:g}-{m.stop_deg:g} deg) the prime movers "
+            f"{names} pass the angle at which their origin crosses their torus plane. Past it the via-point moment "
+            "arm of the subject's data is negative: a geometric property of the data, not of the wrap "
+            "(crossings.csv; docs/interpretation.md, 'Torus-plane crossings')."]
+    past = shares[(shares["quantity"] == "moment_arm_corridor_share_past_crossing") & (shares["part"] == "")
+                  & (shares["movement"] == movement)].sort_values(
+        ["fraction_inside", "sign_agreement", "path_model"], ascending=[False, False, True], kind="stable")
+    if past.empty:
+        return text
+    best = past.iloc[0]
+    listing = ", ".join(f"{r.path_model} {r.fraction_inside:.2f} inside and {r.sign_agreement:.2f} with its sign"
+                        for r in past.itertuples())
+    if best["fraction_inside"] >= VERDICT_RULES["corridor_agrees"]:
+        verdict = f"{best['path_model']} stays inside the published-model corridor past the crossing"
+    else:
+        verdict = (f"no shipped path model stays inside it past the crossing; {best['path_model']} comes closest "
+                   f"({best['fraction_inside']:.2f} inside, {best['sign_agreement']:.2f} with the corridor's sign)")
+    last = float(model_arms.loc[model_arms["movement"] == movement, "angle_deg"].max())
+    refs = references[(references["source"] == PATH_MODEL_CORRIDOR) & (references["quantity"] == "moment_arm")
+                      & (references["movement"] == movement) & np.isclose(references["angle_deg"], last)]
+    own = model_arms["path_model"].iloc[0]
+    at_end = []
+    for part in sorted(set(c["part"])):
+        arms = model_arms[(model_arms["movement"] == movement) & (model_arms["part"] == part)
+                          & np.isclose(model_arms["angle_deg"], last)]
+        models = dict.fromkeys([best["path_model"], own])
+        vals = "; ".join(f"{pm} {_range(arms.loc[arms['path_model'] == pm, 'value'])} mm" for pm in models
+                         if (arms["path_model"] == pm).any())
+        ref = refs[refs["part"] == part]
+        band = f" (corridor {ref['min'].iloc[0]:+.0f} to {ref['max'].iloc[0]:+.0f} mm)" if len(ref) else ""
+        at_end.append(f"{part} lines at {last:g} deg: {vals}{band}")
+    text.append(f"Share of these lines' moment arms inside the pooled corridor of four OpenSim models past their "
+                f"crossing ({int(best['n_points'])} points): {listing}; {verdict}. {'. '.join(at_end)}. "
+                f"Moment arms here: {PATH_MODEL_METHOD}; "
+                "corridor shares per path model are rows of validation.csv (role path_model).")
+    return text
 
 
 def offending_lines_figure(run: Run, paths: dict, penetration: pd.DataFrame, tolerance_mm: float = 0.5):
@@ -453,6 +552,8 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     elif sim is None:
         notes.append("simulation.csv missing: forces and the EMG comparison are not validated")
 
+    own_model = run.config.paths.model
+    metrics["path_model"] = own_model
 
     others = None
     if with_other_path_models:
@@ -470,8 +571,14 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     if emg_cmp is not None and not emg_cmp.empty:
         metrics = pd.concat([metrics, emg_rows(emg_cmp, run=run, emg_curves=emg_curves, simulation=sim,
                                                others=others)], ignore_index=True)
+    model_arms = path_model_arms(lengths, others, own_model)
+    shares = path_model_corridor_shares(model_arms, references, opt["crossings.csv"])
+    metrics = pd.concat([metrics, shares], ignore_index=True)
+    headline = crossing_headline(run, opt["crossings.csv"], shares, model_arms, references)
+    if opt["crossings.csv"] is None:
+        notes.append("crossings.csv missing (rerun `msk simulate`): torus-plane crossings not marked")
     figures, more = build_figures(curves, references, others, emg_curves, model_emg, run=run,
-                                  paths=opt["paths.npz"])
+                                  paths=opt["paths.npz"], crossings=opt["crossings.csv"], model_arms=model_arms)
     notes += more
     if anatomy is not None:
         try:
@@ -487,7 +594,8 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
                               png=png.read_bytes()))
 
     # artefacts
-    out_csv = metrics.sort_values(["role", "source", "quantity", "movement", "part", "line_id"], kind="stable")
+    out_csv = metrics.sort_values(["role", "source", "quantity", "movement", "part", "line_id", "path_model"],
+                                  kind="stable")
     written = [folder.write_csv("validation.csv", out_csv, stage=STAGE, inputs=inputs,
                                 config_sha256=config_hash(run.config))]
     extra = dict(anatomy or {})
@@ -515,8 +623,10 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
         inputs=input_table, summary=summary, metrics=out_csv, reproduction=_reproduction(metrics),
         references=refs_used, figures=figures, emg_comparison=emg_cmp, emg_onsets=onsets,
         reproduction_markdown=repro_md.read_text() if repro_md.exists() else None,
-        derived_parameters=opt["derived_parameters.csv"], sensitivity=sens, notes=notes,
-        extra_tables={**({"path_model_differences": differences} if differences is not None else {}),
+        derived_parameters=opt["derived_parameters.csv"], sensitivity=sens, notes=notes, headline=headline,
+        extra_tables={"path_model_corridor_shares": shares[shares["line_id"] == ""][
+                          ["path_model", "movement", "part", "quantity", "n_points", "fraction_inside", "verdict"]],
+                      **({"path_model_differences": differences} if differences is not None else {}),
                       **{k: v for k, v in (anatomy or {}).items() if k != "anatomy_penetration"}})
     written.append(atomic_write_text(report_dir / "report.html", render_report(content)))
     return written

@@ -232,3 +232,103 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
     out["score"] = (out["agrees"] + 0.5 * out["partly"]) / out["n_curves"]
     return out.sort_values(["score", "source", "quantity", "movement", "part"],
                            ascending=[False, True, True, True, True], kind="stable").reset_index(drop=True)
+
+
+# --- path models against one corridor (docs/interpretation.md, "Torus-plane crossings") -----------------
+
+#: the corridor the path models are measured against: moment arms pooled over four OpenSim models
+PATH_MODEL_CORRIDOR = "opensim_4models"
+PATH_MODEL_METHOD = ("moment arm = -dL/dtheta by central differences of the model's path lengths at its frames "
+                     "(numpy.gradient, second order), the same for every path model")
+
+
+def moment_arms_from_lengths(lengths: pd.DataFrame) -> pd.DataFrame:
+    """Moment-arm curves (quantity ``moment_arm``, mm, + elevates) from a long table of lengths (mm).
+
+    ``-dL/dtheta`` with theta in rad, by central differences (second-order one-sided at the ends),
+    per ``path_model`` (when present), movement and line.
+
+    >>> L = pd.DataFrame({"movement": "abduction", "angle_deg": [0.0, 1.0, 2.0], "line_id": "A1", "part": "A",
+    ...                   "quantity": "length", "value": 200.0 - 30.0 * np.radians([0.0, 1.0, 2.0])})
+    >>> np.round(moment_arms_from_lengths(L)["value"].to_numpy(), 9).tolist()
+    [30.0, 30.0, 30.0]
+    """
+    keys = [k for k in ("path_model", "movement", "line_id") if k in lengths.columns]
+    out = []
+    for _, g in lengths.groupby(keys, sort=True):
+        g = g.sort_values("angle_deg")
+        th = np.radians(g["angle_deg"].to_numpy(float))
+        if len(th) < 2:
+            continue
+        arm = -np.gradient(g["value"].to_numpy(float), th, edge_order=2 if len(th) > 2 else 1)
+        out.append(g.assign(quantity="moment_arm", value=arm))
+    return pd.concat(out, ignore_index=True) if out else lengths.iloc[0:0].assign(quantity=[])
+
+
+def _pooled(rows: list[dict], key: str) -> float:
+    """Mean of ``key`` over rows weighted by their reference points (NaN when none has one)."""
+    n = np.array([r["n_points"] for r in rows], float)
+    f = np.array([r[key] for r in rows], float)
+    ok = np.isfinite(f) & (n > 0)
+    return float((n[ok] * f[ok]).sum() / n[ok].sum()) if ok.any() else float("nan")
+
+
+def path_model_corridor_shares(curves: pd.DataFrame, references: pd.DataFrame,
+                               crossings: pd.DataFrame | None = None, *,
+                               source: str = PATH_MODEL_CORRIDOR) -> pd.DataFrame:
+    """Each path model's moment arms against one reference corridor: rows of validation.csv.
+
+    ``curves``: long moment-arm table with a ``path_model`` column (:func:`moment_arms_from_lengths`).
+    Rows (role ``path_model``, with a ``path_model`` column): per line the corridor metrics of
+    :func:`validate_curves` (quantity ``moment_arm``); per movement and part, and over all parts
+    (part ''), the **corridor share** (``moment_arm_corridor_share``: the share of all (line,
+    reference angle) points inside the corridor, in ``fraction_inside`` and ``model_value``).
+    With ``crossings`` (the table of crossings.csv) the same for the prime movers that cross their
+    torus plane, over the reference angles from each line's first crossing on
+    (``moment_arm_past_crossing`` per line, ``moment_arm_corridor_share_past_crossing`` pooled).
+    """
+    refs = references[(references["source"] == source) & (references["quantity"] == "moment_arm")]
+    first = {}
+    if crossings is not None and len(crossings):
+        from msk_pipeline.core.crossings import crossed
+        c = crossed(crossings, prime_movers_only=True)
+        first = c.groupby(["movement", "line_id"])["crossing_deg"].min().astype(float).to_dict()
+    rows = []
+    for pm, cur in curves.groupby("path_model", sort=True):
+        per_line = validate_curves(cur.drop(columns="path_model"), refs).to_dict("records")
+        past = []
+        for r in per_line:
+            theta_c = first.get((r["movement"], r["line_id"]))
+            if theta_c is None:
+                continue
+            line = cur[(cur["movement"] == r["movement"]) & (cur["line_id"] == r["line_id"])].sort_values("angle_deg")
+            ref = refs[(refs["movement"] == r["movement"]) & (refs["part"] == r["part"])
+                       & (refs["angle_deg"] >= theta_c)].sort_values("angle_deg")
+            m = corridor_metrics(line["angle_deg"], line["value"], ref["angle_deg"], ref["min"], ref["max"],
+                                 ref["mean"], signed=True)
+            if m["n_points"]:
+                past.append({**r, **m, "quantity": "moment_arm_past_crossing", "crossing_deg": theta_c})
+        for group, quantity in ((per_line, "moment_arm_corridor_share"),
+                                (past, "moment_arm_corridor_share_past_crossing")):
+            pooled = []
+            for mov in sorted({r["movement"] for r in group}):
+                in_mov = [r for r in group if r["movement"] == mov]
+                for part in [""] + sorted({r["part"] for r in in_mov}):
+                    these = [r for r in in_mov if part in ("", r["part"])]
+                    share = _pooled(these, "fraction_inside")
+                    pooled.append({"source": source, "movement": mov, "part": part, "line_id": "",
+                                   "quantity": quantity, "aggregate": "each_line", "units": "-",
+                                   "n_points": int(sum(r["n_points"] for r in these)), "fraction_inside": share,
+                                   "model_value": share, "sign_agreement": _pooled(these, "sign_agreement")})
+            group.extend(pooled)
+        for r in per_line + past:
+            r.update(role="path_model", path_model=pm, caveat=PATH_MODEL_METHOD)
+            if r["quantity"].startswith("moment_arm_corridor_share"):
+                r["caveat"] += ("; share of (line, reference angle) points inside the corridor; sign_agreement "
+                                "= the lines' sign agreements weighted by their reference points")
+            elif r["quantity"] == "moment_arm_past_crossing":
+                r["caveat"] += (f"; reference angles from the line's torus-plane crossing at "
+                                f"{r.pop('crossing_deg'):.2f} deg on")
+            r["verdict"] = _verdict({**{k: np.nan for k in METRIC_COLUMNS}, **r, "quantity": "moment_arm"})
+            rows.append(r)
+    return pd.DataFrame(rows, columns=METRIC_COLUMNS + ["path_model"])

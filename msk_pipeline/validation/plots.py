@@ -50,7 +50,7 @@ def figure_bytes(fig, formats=("png", "svg")) -> dict[str, bytes]:
 
 def _legend(ax, **kw):
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(**kw)
+        ax.legend(**{"fontsize": STYLE["legend.fontsize"], **kw})
 
 
 def _tight(fig):
@@ -80,15 +80,55 @@ def _empty(ax, text: str):
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=7, color="0.4", wrap=True)
 
 
+#: style of the marker at a line's torus-plane crossing (docs/interpretation.md, "Torus-plane crossings")
+CROSSING_STYLE = {"marker": "D", "ms": 4.5, "mfc": "white", "mew": 1.3, "ls": "none", "zorder": 5}
+CROSSING_GID = "crossing"
+
+
+def _mark_crossings(ax, curve: pd.DataFrame, line_id: str, angles, colour) -> None:
+    """A marker on a line's curve (columns angle_deg, value) at each of its crossing angles [deg].
+
+    Each marker's gid is ``crossing:<line_id>:<angle>``, so tests and :func:`crossing_markers` can
+    find it without looking at pixels; the first one of an axes carries the legend label.
+    """
+    a, v = curve["angle_deg"].to_numpy(float), curve["value"].to_numpy(float)
+    for angle in angles or ():
+        if not (a.size and a.min() - 1e-9 <= angle <= a.max() + 1e-9):
+            continue
+        first = not any(str(x.get_gid() or "").startswith(CROSSING_GID) for x in ax.get_lines())
+        ax.plot([angle], [np.interp(angle, a, v)], color=colour, gid=f"{CROSSING_GID}:{line_id}:{angle:.3f}",
+                label="torus-plane crossing" if first else None, **CROSSING_STYLE)
+
+
+def crossing_markers(fig) -> list[str]:
+    """``<line_id>:<angle>`` of every crossing marker drawn on a figure (see :func:`_mark_crossings`)."""
+    return [str(x.get_gid()).split(":", 1)[1] for ax in fig.axes for x in ax.get_lines()
+            if str(x.get_gid() or "").startswith(CROSSING_GID + ":")]
+
+
+def _bands(ax, refs: pd.DataFrame, part: str, sources, max_angle: float, first_colour: int = 0) -> None:
+    """Reference corridors of ``part`` (one colour per source, min-max filled, mean dashed)."""
+    for k, src in enumerate(sources or [], start=first_colour):
+        r = refs[(refs["source"] == src) & (refs["part"] == part)].sort_values("angle_deg")
+        r = r[r["angle_deg"] <= max_angle + 1e-9]
+        if r.empty:
+            continue
+        col = REF_COLOURS[k % len(REF_COLOURS)]
+        ax.fill_between(r["angle_deg"], r["min"], r["max"], color=col, alpha=0.25, lw=0, label=f"{src} (min-max)")
+        ax.plot(r["angle_deg"], r["mean"], color=col, ls="--", lw=0.8)
+
+
 def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movement: str, quantity: str,
                         title: str, sources: list[str] | None = None, model_aggregate: str | None = None,
-                        point_sources: list[str] | None = None, parts: list[str] | None = None):
+                        point_sources: list[str] | None = None, parts: list[str] | None = None,
+                        crossings: dict[str, list[float]] | None = None):
     """Model lines of each part over reference bands (one panel per part).
 
     ``curves``: long table (``metrics.model_curves``); ``references``: corridor rows.  Bands
     are drawn for ``sources`` (each one colour, min-max filled, mean dashed); references with
     few angles (``point_sources``) as mean +/- half-band error bars.  ``model_aggregate``
-    ('part_sum', ...) adds the aggregated part curve as a thick line.
+    ('part_sum', ...) adds the aggregated part curve as a thick line.  ``crossings``
+    (line_id -> angles [deg]) puts a marker on each line's curve at its torus-plane crossings.
     """
     from msk_pipeline.validation.metrics import aggregate_curves
 
@@ -98,14 +138,7 @@ def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movem
     refs = references[(references["movement"] == movement) & (references["quantity"] == quantity)]
     for ax, part in zip(axes[0], parts):
         ax.set_title(f"{part}: {PART_NAMES.get(part, part)}")
-        for k, src in enumerate(sources or []):
-            r = refs[(refs["source"] == src) & (refs["part"] == part)].sort_values("angle_deg")
-            r = r[r["angle_deg"] <= (sel["angle_deg"].max() if len(sel) else 90) + 1e-9]
-            if r.empty:
-                continue
-            col = REF_COLOURS[k % len(REF_COLOURS)]
-            ax.fill_between(r["angle_deg"], r["min"], r["max"], color=col, alpha=0.25, lw=0, label=f"{src} (min-max)")
-            ax.plot(r["angle_deg"], r["mean"], color=col, ls="--", lw=0.8)
+        _bands(ax, refs, part, sources, sel["angle_deg"].max() if len(sel) else 90)
         for k, src in enumerate(point_sources or []):
             r = refs[(refs["source"] == src) & (refs["part"] == part)].sort_values("angle_deg")
             r = r[r["angle_deg"] <= (sel["angle_deg"].max() if len(sel) else 90) + 1e-9]
@@ -118,6 +151,7 @@ def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movem
         for lid, col in zip(lines, _line_colours(len(lines), part)):
             c = p[p["line_id"] == lid].sort_values("angle_deg")
             ax.plot(c["angle_deg"], c["value"], color=col, lw=1.0, label=lid)
+            _mark_crossings(ax, c, lid, (crossings or {}).get(lid), col)
         if model_aggregate and len(p):
             a = aggregate_curves(p, model_aggregate).sort_values("angle_deg")
             ax.plot(a["angle_deg"], a["value"], color="k", lw=2.0, label=f"{part} {model_aggregate.replace('_', ' ')}")
@@ -131,25 +165,34 @@ def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movem
     return fig
 
 
-def lines_per_part(curves: pd.DataFrame, *, movement: str, quantity: str, title: str):
-    """Every line of every part (Figs. 8.11-8.13, 8.15-8.17)."""
+def lines_per_part(curves: pd.DataFrame, *, movement: str, quantity: str, title: str,
+                   crossings: dict[str, list[float]] | None = None):
+    """Every line of every part (Figs. 8.11-8.13, 8.15-8.17), crossings marked as in :func:`curves_in_corridors`."""
     return curves_in_corridors(curves, curves.iloc[0:0].assign(source=[], min=[], max=[], mean=[]),
-                               movement=movement, quantity=quantity, title=title)
+                               movement=movement, quantity=quantity, title=title, crossings=crossings)
 
 
-def versus_path_models(curves: pd.DataFrame, others: pd.DataFrame, *, movement: str, quantity: str, title: str):
+def versus_path_models(curves: pd.DataFrame, others: pd.DataFrame, *, movement: str, quantity: str, title: str,
+                       crossings: dict[str, list[float]] | None = None, references: pd.DataFrame | None = None,
+                       sources: list[str] | None = None):
     """Torus-model lines (blue) against the grey corridor of other path models on the same subject.
 
     ``others``: long table with a ``path_model`` column (``movement, angle_deg, line_id, part,
     quantity, value``); the corridor spans all lines of the part in all other path models
-    (Figs. 9.12 and 9.13: via-point and obstacle-set models as grey corridors).
+    (Figs. 9.12 and 9.13: via-point and obstacle-set models as grey corridors).  ``crossings``
+    marks the torus-plane crossings on the blue lines; ``references`` and ``sources`` add
+    reference corridors as in :func:`curves_in_corridors`.
     """
     sel = curves[(curves["movement"] == movement) & (curves["quantity"] == quantity)]
     oth = others[(others["movement"] == movement) & (others["quantity"] == quantity)] if len(others) else others
     parts = _parts(sel) or list(PART_ORDER)
     fig, axes = _figure(len(parts))
+    refs = None if references is None else references[(references["movement"] == movement)
+                                                      & (references["quantity"] == quantity)]
     for ax, part in zip(axes[0], parts):
         ax.set_title(f"{part}: {PART_NAMES.get(part, part)}")
+        if refs is not None:
+            _bands(ax, refs, part, sources, sel["angle_deg"].max() if len(sel) else 90, first_colour=1)
         if len(oth):
             o = oth[oth["part"] == part]
             for k, (pm, g) in enumerate(o.groupby("path_model", sort=True)):
@@ -160,6 +203,7 @@ def versus_path_models(curves: pd.DataFrame, others: pd.DataFrame, *, movement: 
         for j, lid in enumerate(sorted(p["line_id"].unique())):
             c = p[p["line_id"] == lid].sort_values("angle_deg")
             ax.plot(c["angle_deg"], c["value"], color=MODEL_COLOUR, lw=1.0, label="torus-obstacle" if j == 0 else None)
+            _mark_crossings(ax, c, lid, (crossings or {}).get(lid), MODEL_COLOUR)
         if p.empty:
             _empty(ax, f"no model {quantity}")
         ax.set_xlabel(f"{movement} angle [deg]")

@@ -23,6 +23,7 @@ th{background:#f0f0f0}td.l,th.l{text-align:left}.agrees{background:#d8f0d8}.part
 .disagrees{background:#f6d2d2}.caveat{color:#8a5a00;font-size:11px}figure{margin:1em 0}
 figure img{max-width:100%;border:1px solid #eee}figcaption{font-size:12px;color:#444}pre{background:#f7f7f7;
 padding:.5em;overflow-x:auto;font-size:11px}nav a{margin-right:1em}.small{font-size:11px;color:#555}
+.headline{background:#fff4d6;border-left:4px solid #e69f00;padding:.4em .7em}
 """
 
 
@@ -33,6 +34,7 @@ class Figure:
     caption: str
     png: bytes
     svg: bytes | None = None
+    markers: tuple[str, ...] = ()   # "<line_id>:<angle>" of the torus-plane crossings marked on it
 
 
 @dataclass
@@ -54,6 +56,7 @@ class ReportContent:
     sensitivity: dict[str, pd.DataFrame] = field(default_factory=dict)
     extra_tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    headline: list[str] = field(default_factory=list)   # paragraphs shown first, right after the title
 
 
 def report_date() -> str:
@@ -141,7 +144,8 @@ def _inline(s: str) -> str:
 
 def _img(fig: Figure) -> str:
     data = base64.b64encode(fig.png).decode("ascii")
-    return (f'<figure id="{html.escape(fig.name)}"><img alt="{html.escape(fig.name)}" '
+    marks = f' data-crossings="{html.escape(" ".join(fig.markers))}"' if fig.markers else ""
+    return (f'<figure id="{html.escape(fig.name)}"{marks}><img alt="{html.escape(fig.name)}" '
             f'src="data:image/png;base64,{data}"><figcaption><b>{html.escape(fig.name)}</b>: '
             f"{html.escape(fig.caption)}</figcaption></figure>")
 
@@ -156,6 +160,7 @@ def render_report(c: ReportContent) -> str:
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>msk-pipeline report: "
              f"{e(c.run_name)}</title><style>{CSS}</style></head><body>",
              f"<h1>Validation report: {e(c.run_name)}</h1>",
+             *(f"<p class='headline'>{e(text)}</p>" for text in c.headline),
              "<nav><a href='#provenance'>Provenance</a><a href='#reproduction'>Reproduction</a>"
              "<a href='#summary'>Validation summary</a><a href='#figures'>Figures</a>"
              "<a href='#references'>References</a></nav>"]
