@@ -242,12 +242,18 @@ def section_scorecard(lines: list[str]) -> None:
         runs[mov] = thesis_run(mov)
         models[mov] = build_model(runs[mov])
         crossings[mov], source[mov] = crossings_of(runs[mov], models[mov], mov)
-    cards = {}
+    tables = {}
     for pm in PATH_MODELS:
-        tables = {mov: path_model_tables(runs[mov], models[mov], pm) for mov in S.MOVEMENTS}
-        if any(t is None for t in tables.values()):
-            continue
-        cards[pm] = S.scorecard(tables, crossings=crossings, use_crossing=pm in TORUS_PLANE_MODELS)
+        t = {mov: path_model_tables(runs[mov], models[mov], pm) for mov in S.MOVEMENTS}
+        if all(v is not None for v in t.values()):
+            tables[pm] = t
+    # a role the torus model misses is set beside the via point (the same path without the wrap), and back
+    cards = {}
+    for pm, t in tables.items():
+        ref = "via_point" if pm != "via_point" else "torus"
+        cards[pm] = S.scorecard(t, crossings=crossings, use_crossing=pm in TORUS_PLANE_MODELS,
+                                reference={m: tables[ref][m]["moment_arms"] for m in S.MOVEMENTS} if ref in tables
+                                else None, reference_name=ref)
     own = runs["abduction"].config.paths.model
     lines.append("## Scorecard against the thesis (Section 8.6, Table 9.1)\n")
     lines.append(
@@ -377,15 +383,23 @@ def section_proof(lines: list[str], models: dict) -> None:
                     "—" if np.isnan(flx) else f"{flx:.1f}"]
         o = base.origin_g[j] * 1000.0
         need = f"{abs(o[2]) * np.tan(np.radians(82.0)):.0f}" if o[2] < 0 else "—"
-        row += [f"{c[0]:+.1f}", f"{-c[1]:+.1f}", need]
+        row += [f"{c[0]:+.1f}", f"{-c[1]:+.1f}"]
+        for mov, det in (("abduction", c[0]), ("flexion", -c[1])):   # sign of m at rest = sign(h0 det)
+            elevates = o[1] * det > 0
+            row.append(("elevator" if elevates else "depressor") + " "
+                       + mark(elevates == (lid in S.ELEVATORS[mov])))
+        row.append(need)
         rows.append(row)
     header = ["line"]
     for name in readings:
         header += [f"origin mm, {name}", "θc abduction deg", "θc flexion deg"]
-    header += ["torus c_x mm (lateral)", "torus −c_y mm (anterior)", "y needed for θc = 82° in flexion, mm"]
+    header += ["torus c_x mm (lateral)", "torus −c_y mm (anterior)", "via-point role at 0°, abduction (vs 8.6)",
+               "via-point role at 0°, flexion (vs 8.6)", "y needed for θc = 82° in flexion, mm"]
     lines.append("θc of each line from the tables (Table 8.2 origins, global frame, closed form; “—”: no "
-                 "crossing in 0-90°) and the torus-centre coordinates (Table 8.4, relative to the GH centre) that "
-                 "fix the sign of det[n, C, ν]:\n")
+                 "crossing in 0-90°), the torus-centre coordinates (Table 8.4, relative to the GH centre) that "
+                 "fix the sign of det[n, C, ν], and the role they give the via-point line at rest, sign(h(0) · "
+                 "det[n, C, ν]) for the default reading, against Section 8.6: a ✗ there is a role the data "
+                 "contradict from the first angle, whatever the wrap:\n")
     lines.append(table(rows, header))
     lines.append("")
 
@@ -423,6 +437,15 @@ def section_emg_skill(lines: list[str]) -> None:
             rows.append(row)
     lines.append(table(rows, ["movement", "part", "r of sin θ", "r of the moment",
                               *[f"{pm}: r / SS_sin / SS_M" for pm in models]]))
+    onset = v[v["quantity"] == "emg_skill_vs_sin"].set_index(["movement", "part", "path_model"])
+    rows = []
+    for mov in S.MOVEMENTS:
+        for part in E_PARTS:
+            emg_on = onset["peak_angle_ref_deg"].get((mov, part, models[0]), np.nan) if models else np.nan
+            rows.append([mov, part, f"{emg_on:g}"] + [f"{onset['peak_angle_model_deg'].get((mov, part, pm), np.nan):g}"
+                                                      for pm in models])
+    lines.append("\nOnset angles (first 5° bin at or above 0.2 of the curve's maximum), deg:\n")
+    lines.append(table(rows, ["movement", "part", "EMG", *models]))
     lines.append("\nOrder of the three parts per 5° bin against the EMG's (share of bins with the same strict "
                  "order / mean Kendall τ):\n")
     rows = [[mov] + [f"{val.get((mov, '', pm, 'emg_order_agreement'), np.nan):.2f} / "

@@ -48,6 +48,23 @@ def test_role_that_flips_before_the_crossing_or_without_one_is_a_miss():
     assert not ignored.iloc[0]["hit"]
 
 
+def test_a_miss_names_what_the_reference_model_does_there():
+    ma = long_table("flexion", "moment_arm_fd_mm", {"AC6": np.where((ANGLES > 20) & (ANGLES < 51), -1.0, 2.0)})
+    via = long_table("flexion", "moment_arm_fd_mm", {"AC6": np.where(ANGLES < 41, 2.0, -1.0)})
+    r = S.score_roles(ma, "flexion", reference=via, reference_name="via_point").iloc[0]
+    assert not r["hit"] and r["first_disagree_deg"] == 21.0
+    assert r["reason"].endswith("via_point has the stated sign at 20 of these angles")       # 21-40 of 21-50
+
+
+def test_the_first_of_several_crossings_of_a_line_counts():
+    arm = np.where(ANGLES < 50, 20.0, -5.0)
+    ma = long_table("abduction", "moment_arm_fd_mm", {"AC1": arm})
+    two = pd.concat([crossing("abduction", "AC1", 80.0), crossing("abduction", "AC1", 49.5),
+                     crossing("flexion", "AC1", 10.0)], ignore_index=True)
+    r = S.score_roles(ma, "abduction", crossings=two).iloc[0]
+    assert r["hit"] and r["crossing_deg"] == 49.5
+
+
 def test_depressor_and_elevator_signs_follow_section_8_6():
     ma = long_table("flexion", "moment_arm_fd_mm", {"AC1": np.full(91, -3.0), "AC4": np.full(91, -3.0),
                                                     "CL2": np.full(91, 4.0)})

@@ -180,13 +180,19 @@ def _crossing_of(crossings: pd.DataFrame | None, movement: str) -> dict[str, flo
 
 def score_roles(moment_arms: pd.DataFrame, movement: str, *, crossings: pd.DataFrame | None = None,
                 column: str = "moment_arm_fd_mm", use_crossing: bool = True,
-                tol_deg: float = CROSSING_TOL_DEG) -> pd.DataFrame:
+                tol_deg: float = CROSSING_TOL_DEG, reference: pd.DataFrame | None = None,
+                reference_name: str = "") -> pd.DataFrame:
     """One row per line: the stated role against the sign of ``column`` at every angle.
 
     Columns: movement, line_id, part, statement, stated_role, fraction_agree, n_angles,
-    first_disagree_deg, last_disagree_deg, crossing_deg, hit, how, reason.
+    first_disagree_deg, last_disagree_deg, crossing_deg, hit, how, reason.  With ``reference``
+    (the moment arms of another path model, e.g. the via point), the reason of a miss says at how
+    many of the disagreeing angles that model has the stated sign.
     """
     ma = moment_arms[moment_arms["movement"] == movement]
+    ref = None
+    if reference is not None:
+        ref = reference[reference["movement"] == movement].set_index(["line_id", "angle_deg"])[column]
     cross = _crossing_of(crossings, movement) if use_crossing else {}
     rows = []
     for lid in LINES:
@@ -210,6 +216,10 @@ def score_roles(moment_arms: pd.DataFrame, movement: str, *, crossings: pd.DataF
                           if first < tc - tol_deg else f"wrong sign past θc = {tc:.1f}°")
             else:
                 reason = f"wrong sign at {bad.sum()} angle(s) from {first:g}° (no torus-plane crossing)"
+            if ref is not None:
+                other = ref.reindex(list(zip([lid] * int(bad.sum()), a[bad]))).to_numpy(float)
+                reason += (f"; {reference_name} has the stated sign at {int((other * sign > 0).sum())} of "
+                           "these angles")
         rows.append({"movement": movement, "line_id": lid, "part": g["part"].iloc[0],
                      "statement": ROLE_QUOTES[movement], "stated_role": "elevator" if sign > 0 else "depressor",
                      "fraction_agree": float(1.0 - bad.mean()), "n_angles": int(len(a)),
@@ -382,11 +392,13 @@ def score_table_9_1(simulation: pd.DataFrame, *, crossings: pd.DataFrame | None 
 # --- the whole scorecard --------------------------------------------------------------------------
 
 def scorecard(tables: dict[str, dict[str, pd.DataFrame]], *, crossings: dict[str, pd.DataFrame] | None = None,
-              use_crossing: bool = True, column: str = "moment_arm_fd_mm") -> dict[str, pd.DataFrame]:
+              use_crossing: bool = True, column: str = "moment_arm_fd_mm",
+              reference: dict[str, pd.DataFrame] | None = None, reference_name: str = "") -> dict[str, pd.DataFrame]:
     """Score both movements.
 
     ``tables[movement]`` holds ``lengths``, ``moment_arms``, ``simulation`` (artefact layouts);
-    ``crossings[movement]`` the crossing table.  Returns ``roles``, ``lengths``, ``forces`` (the
+    ``crossings[movement]`` the crossing table; ``reference[movement]`` the moment arms of another
+    path model named in the reasons of the role misses (:func:`score_roles`).  Returns ``roles``, ``lengths``, ``forces`` (the
     Section 8.6 force statements and Table 9.1) and ``totals`` (one row: abduction_of_10, flexion_of_7,
     roles_of_24, lengths_of_24, table_9_1_of_6).
     """
@@ -397,7 +409,8 @@ def scorecard(tables: dict[str, dict[str, pd.DataFrame]], *, crossings: dict[str
         if t is None:
             continue
         c = crossings.get(mov)
-        roles.append(score_roles(t["moment_arms"], mov, crossings=c, column=column, use_crossing=use_crossing))
+        roles.append(score_roles(t["moment_arms"], mov, crossings=c, column=column, use_crossing=use_crossing,
+                                 reference=(reference or {}).get(mov), reference_name=reference_name))
         lengths.append(score_lengths(t["lengths"], mov, crossings=c))
         forces.append(score_forces(t["simulation"], mov, crossings=c))
         if mov == "flexion":
