@@ -146,3 +146,33 @@ def test_validation_has_the_corridor_share_of_every_path_model(abduction):
     # the via-point moment arm is negative past the crossing, so none of its points keeps the corridor's sign there
     past = rows[(rows["quantity"] == "moment_arm_corridor_share_past_crossing") & rows["part"].isna()]
     assert past.set_index("path_model").loc["via_point", "sign_agreement"] == 0.0
+
+
+def test_headline_names_the_model_that_stays_inside():
+    """The verdict of the top statement follows the shares: >= the 'agrees' threshold stays inside, ties named."""
+    from types import SimpleNamespace
+
+    from msk_pipeline.validation.metrics import VERDICT_RULES
+
+    run = SimpleNamespace(config=SimpleNamespace(movement=SimpleNamespace(start_deg=0.0, stop_deg=90.0)))
+    crossings = pd.DataFrame({"movement": "abduction", "line_id": ["A1", "A2"], "part": "A",
+                              "crossing_deg": [70.0, np.nan], "prime_mover": [True, True]})
+    arms = pd.DataFrame({"path_model": np.repeat(["torus", "straight", "via_point"], 2), "movement": "abduction",
+                         "angle_deg": [0.0, 90.0] * 3, "line_id": "A1", "part": "A", "quantity": "moment_arm",
+                         "value": [10.0, -5.0, 10.0, 30.0, 10.0, -6.0]})
+    refs = pd.DataFrame({"source": V.PATH_MODEL_CORRIDOR, "quantity": "moment_arm", "movement": "abduction",
+                         "angle_deg": [90.0], "part": "A", "min": [8.0], "max": [38.0], "mean": [25.0]})
+
+    def headline(inside):
+        shares = pd.DataFrame({"path_model": ["torus", "straight", "via_point"], "movement": "abduction", "part": "",
+                               "quantity": "moment_arm_corridor_share_past_crossing", "n_points": 20,
+                               "fraction_inside": inside, "sign_agreement": [0.0, 1.0, 0.0]})
+        return V.crossing_headline(run, crossings, shares, arms, refs)
+
+    first, second = headline([0.0, VERDICT_RULES["corridor_agrees"], 0.1])
+    assert "A1 (70.0 deg)" in first and "A2" not in first
+    assert "straight stays inside" in second and "straight +30 mm; torus -5 mm (corridor +8 to +38 mm)" in second
+    second = headline([0.3, 0.3, 0.1])[1]
+    assert "no shipped path model stays inside" in second and "straight comes closest" in second
+    assert "straight comes closest" in headline([0.3, 0.3, 0.3])[1]       # its sign agreement breaks the tie
+    assert V.crossing_headline(run, crossings.assign(prime_mover=False), None, arms, refs) == []

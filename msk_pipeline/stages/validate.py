@@ -331,13 +331,18 @@ def crossing_headline(run: Run, crossings: pd.DataFrame | None, shares: pd.DataF
     if past.empty:
         return text
     best = past.iloc[0]
+    score = ["fraction_inside", "sign_agreement"]
+    tied = past[(past[score].fillna(-1) == best[score].fillna(-1)).all(axis=1)]["path_model"].tolist()
+    leaders = " and ".join(tied)
     listing = ", ".join(f"{r.path_model} {r.fraction_inside:.2f} inside and {r.sign_agreement:.2f} with its sign"
                         for r in past.itertuples())
     if best["fraction_inside"] >= VERDICT_RULES["corridor_agrees"]:
-        verdict = f"{best['path_model']} stays inside the published-model corridor past the crossing"
+        verdict = (f"{leaders} {'stay' if len(tied) > 1 else 'stays'} inside the published-model corridor past "
+                   "the crossing")
     else:
-        verdict = (f"no shipped path model stays inside it past the crossing; {best['path_model']} comes closest "
-                   f"({best['fraction_inside']:.2f} inside, {best['sign_agreement']:.2f} with the corridor's sign)")
+        verdict = (f"no shipped path model stays inside it past the crossing; {leaders} "
+                   f"{'come' if len(tied) > 1 else 'comes'} closest ({best['fraction_inside']:.2f} inside, "
+                   f"{best['sign_agreement']:.2f} with the corridor's sign)")
     last = float(model_arms.loc[model_arms["movement"] == movement, "angle_deg"].max())
     refs = references[(references["source"] == PATH_MODEL_CORRIDOR) & (references["quantity"] == "moment_arm")
                       & (references["movement"] == movement) & np.isclose(references["angle_deg"], last)]
@@ -346,7 +351,7 @@ def crossing_headline(run: Run, crossings: pd.DataFrame | None, shares: pd.DataF
     for part in sorted(set(c["part"])):
         arms = model_arms[(model_arms["movement"] == movement) & (model_arms["part"] == part)
                           & np.isclose(model_arms["angle_deg"], last)]
-        models = dict.fromkeys([best["path_model"], own])
+        models = dict.fromkeys([*tied, own])
         vals = "; ".join(f"{pm} {_range(arms.loc[arms['path_model'] == pm, 'value'])} mm" for pm in models
                          if (arms["path_model"] == pm).any())
         ref = refs[refs["part"] == part]
