@@ -35,9 +35,9 @@ STAGES: tuple[Stage, ...] = (
           "Torus centres and radii from the muscle sections in the joint plane; writes tori.csv, bone_ellipse.csv."),
     Stage("simulate", "simulate", "run_simulate",
           ("paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "moments.csv",
-           "derived_parameters.csv", "diagnostics.csv", "crossings.csv"), False,
+           "derived_parameters.csv", "diagnostics.csv", "crossings.csv", "plausibility.csv"), False,
           "Paths, inverse dynamics and static optimisation; writes paths.npz, lengths.csv, simulation.npz/csv, "
-          "moments.csv, derived_parameters.csv, diagnostics.csv, crossings.csv."),
+          "moments.csv, derived_parameters.csv, diagnostics.csv, crossings.csv, plausibility.csv."),
     Stage("moment-arms", "moment_arms", "run_moment_arms", ("moment_arms.csv",), False,
           "Moment arms by polynomial fit, finite differences and line of action; writes moment_arms.csv."),
     Stage("validate", "validate", "run_validate", ("validation.csv",), False,

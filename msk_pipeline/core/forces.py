@@ -98,6 +98,26 @@ def line_velocities(time_s, lengths_m) -> np.ndarray:
     return np.gradient(L, t, axis=0, edge_order=2 if t.shape[0] >= 3 else 1)
 
 
+def chain_rule_velocities(angles_deg, lengths_m, elevation_rate_rad_s) -> np.ndarray:
+    """``dL/dt = dL/dtheta * dtheta/dt`` (F, n) for a movement sampled in its elevation angle.
+
+    ``dL/dtheta`` by second-order differences on the angle grid, the rate from the
+    kinematics: exact zeros where the movement starts and stops at rest (minimum jerk),
+    where differences in time would leave one-sided errors.
+
+    >>> import numpy as np
+    >>> a = np.linspace(0.0, 90.0, 7); L = (0.2 + 0.01 * np.radians(a))[:, None]
+    >>> chain_rule_velocities(a, L, np.full(7, 2.0)).ravel().round(12).tolist()
+    [0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02]
+    """
+    th = np.radians(np.asarray(angles_deg, dtype=float))
+    L = np.asarray(lengths_m, dtype=float)
+    if th.size < 2:
+        return np.zeros_like(L)
+    d_l = np.gradient(L, th, axis=0, edge_order=2 if th.size >= 3 else 1)
+    return d_l * np.asarray(elevation_rate_rad_s, dtype=float)[:, None]
+
+
 def derived_parameters(model: ShoulderModel) -> pd.DataFrame:
     """Derived Hill parameters per part (Table 8.7): ``C_short, C_leng, v_max, k_DE``.
 
@@ -148,7 +168,7 @@ def _check(time_s, rotation, omega, alpha, lengths, arms, n):
 def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_m, arms, *,
                   gravity_m_s2=9.81, cost_exponent=3.0, enforce="all", axis=None,
                   reserve_weight=1.0e6, reserve_tol_nm=1.0e-3,
-                  include_passive=True, action_dir=None) -> ForceResult:
+                  include_passive=True, action_dir=None, velocities_m_s=None) -> ForceResult:
     """Hill forces, required moment and optimal active forces for a movement.
 
     Parameters
@@ -165,6 +185,7 @@ def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_
         equilibrium is carried by the contractile forces alone).
     action_dir : (F, n, 3) direction of each line's force on the humerus (global); when given,
         the joint reaction force is computed (:func:`.dynamics.joint_reaction_force`).
+    velocities_m_s : (F, n) line velocities; default :func:`line_velocities` on the time grid.
 
     A line only pulls: the damping force (negative while the line shortens, Eq. 6.13) is
     bounded below by ``-F_PE``, so the passive branch (PE and DE in parallel) never pushes
@@ -172,7 +193,7 @@ def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_
     """
     n = model.n_lines
     t, L, a = _check(time_s, rotation, omega, alpha, lengths_m, arms, n)
-    v = line_velocities(t, L)
+    v = line_velocities(t, L) if velocities_m_s is None else np.asarray(velocities_m_s, dtype=float)
     hf = hill_model.hill_forces(L, v, model.hill)
     if include_passive:
         passive, damping = hf.passive_n, np.maximum(hf.damping_n, -hf.passive_n)

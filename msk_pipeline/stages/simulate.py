@@ -14,7 +14,8 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.config.load import Run
-from msk_pipeline.core.crossings import crossings_table
+from msk_pipeline.core.crossings import crossing_angles, crossings_table
+from msk_pipeline.core.plausibility import force_jumps
 from msk_pipeline.core.kinematics import Kinematics, movement_kinematics
 from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.core.moment_arms import virtual_work_moments
@@ -120,7 +121,7 @@ def path_diagnostics(movement: str, angles_deg: np.ndarray, line_ids, flags: np.
 
 def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: PathResult):
     """Hill model, inverse dynamics and static optimisation for given paths (a ForceResult)."""
-    from msk_pipeline.core.forces import muscle_forces
+    from msk_pipeline.core.forces import chain_rule_velocities, muscle_forces
 
     d = run.config.dynamics
     if d.passive_slack == "rest_length":
@@ -134,7 +135,8 @@ def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: Pat
     return muscle_forces(model, kin.time_s, kin.rotation, kin.omega, kin.alpha, paths.lengths, arms,
                          gravity_m_s2=d.gravity_m_s2, cost_exponent=d.cost_exponent, enforce=d.enforce,
                          axis=kin.axis, reserve_weight=d.reserve_weight, include_passive=d.include_passive,
-                         action_dir=paths.action_dir)
+                         action_dir=paths.action_dir,
+                         velocities_m_s=chain_rule_velocities(kin.angles_deg, paths.lengths, kin.elevation_rate))
 
 
 def simulate_model(run: Run, model: ShoulderModel, *, with_points: bool = True) -> SimulationResult:
@@ -220,6 +222,41 @@ def moments_table(result: SimulationResult) -> pd.DataFrame:
     return pd.DataFrame(cols)
 
 
+#: columns of plausibility.csv
+PLAUSIBILITY_COLUMNS = ["kind", "movement", "line_id", "first_angle_deg", "last_angle_deg", "value", "unit",
+                        "cause", "message"]
+#: reserve torques above this share of the required moment are reported
+RESERVE_SHARE_LIMIT = 0.10
+
+
+def plausibility_table(result: SimulationResult, crossings: pd.DataFrame) -> pd.DataFrame:
+    """Results a researcher would question, with their cause: force jumps above 30 N per degree
+    (core.plausibility) and frames whose reserve exceeds 10 % of the required moment."""
+    kin, f = result.kinematics, result.forces
+    primes = set(crossings.loc[crossings["prime_mover"].astype(bool), "line_id"].astype(str))
+    rows = [{"kind": "force_jump", "movement": kin.movement, "line_id": j["line_id"],
+             "first_angle_deg": j["from_angle_deg"], "last_angle_deg": j["to_angle_deg"],
+             "value": j["jump_n_per_deg"], "unit": "N/deg", "cause": j["cause"],
+             "message": f"{j['line_id']}: force changes by {j['jump_n_per_deg']:.0f} N/deg between "
+                        f"{j['from_angle_deg']:g} and {j['to_angle_deg']:g} deg ({j['cause']}"
+                        + (f": {j['detail']})" if j["detail"] else ")")}
+            for j in force_jumps(kin.angles_deg, f.total_force_n, result.model.line_ids,
+                                 needs_reserve=f.needs_reserve, crossings=crossing_angles(crossings),
+                                 prime_movers=primes,
+                                 at_capacity=f.active_force_n >= (1.0 - 1e-3) * f.capacity_n - 1e-9)]
+    high = f.reserve_share > RESERVE_SHARE_LIMIT
+    if high.any():
+        frames = np.flatnonzero(high)
+        first, last = float(kin.angles_deg[frames[0]]), float(kin.angles_deg[frames[-1]])
+        peak = float(f.reserve_share.max())
+        rows.append({"kind": "reserve_share", "movement": kin.movement, "line_id": "", "first_angle_deg": first,
+                     "last_angle_deg": last, "value": peak, "unit": "-", "cause": "",
+                     "message": f"reserve torques exceed {RESERVE_SHARE_LIMIT:.0%} of the required moment at "
+                                f"{frames.size} frame(s) ({first:g}-{last:g} deg, peak {peak:.0%}): the deltoid "
+                                "alone cannot produce the moment there"})
+    return pd.DataFrame(rows, columns=PLAUSIBILITY_COLUMNS)
+
+
 def simulation_tables(result: SimulationResult) -> dict[str, object]:
     """The artefacts of a simulation as data frames and array dicts."""
     kin, model, paths, f = result.kinematics, result.model, result.paths, result.forces
@@ -250,10 +287,12 @@ def simulation_tables(result: SimulationResult) -> dict[str, object]:
     if f.joint_reaction_n is not None:
         sim_npz["joint_reaction_n"] = f.joint_reaction_n
     sim_npz["muscle_moment_nm"] = f.muscle_moment_nm
+    crossings = crossings_table(result)
     return {"paths.npz": paths_npz, "lengths.csv": lengths, "simulation.npz": sim_npz,
             "simulation.csv": sim, "moments.csv": moments_table(result),
             "derived_parameters.csv": derived_table(result),
-            "diagnostics.csv": diagnostics_frame(result.diagnostics), "crossings.csv": crossings_table(result)}
+            "diagnostics.csv": diagnostics_frame(result.diagnostics), "crossings.csv": crossings,
+            "plausibility.csv": plausibility_table(result, crossings)}
 
 
 def input_hashes(run: Run) -> dict[str, str]:
