@@ -87,14 +87,20 @@ def _report_notes(run, stage: str) -> None:
     """Informational warnings: properties of the data read from a stage's artefacts.
 
     Unlike diagnostics they are not degenerate numerics, so ``--strict`` ignores them.  The
-    simulate stage's are the torus-plane crossings of crossings.csv, one line per movement.
+    simulate stage's are the torus-plane crossings of crossings.csv, one line per movement, and the
+    force jumps and large reserves of plausibility.csv.
     """
     if stage != "simulate" or not (run.folder / "crossings.csv").is_file():
         return
     from msk_pipeline.core.crossings import crossing_warnings
+    from msk_pipeline.core.plausibility import plausibility_warnings
     from msk_pipeline.io.manifest import RunFolder
 
-    for line in crossing_warnings(RunFolder(run.folder).read_csv("crossings.csv", expect_stage="simulate")):
+    folder = RunFolder(run.folder)
+    notes = crossing_warnings(folder.read_csv("crossings.csv", expect_stage="simulate"))
+    if (run.folder / "plausibility.csv").is_file():
+        notes += plausibility_warnings(folder.read_csv("plausibility.csv", expect_stage="simulate"))
+    for line in notes:
         log.warning("warning: %s: %s", stage, line)
 
 
