@@ -385,6 +385,10 @@ def offending_lines_figure(run: Run, paths: dict, penetration: pd.DataFrame, tol
                                  meshes=meshes[0] if meshes else None))
 
 
+def _r_verdict(value: float) -> str:
+    return "agrees" if value >= 0.7 else "partly" if value >= 0.3 else "disagrees"
+
+
 def emg_rows(cmp: pd.DataFrame, *, run: Run | None = None, emg_curves: dict | None = None,
              simulation: pd.DataFrame | None = None, others: pd.DataFrame | None = None) -> pd.DataFrame:
     """Rows of validation.csv from the EMG comparison (Section 9.5), each with its ``path_model``.
@@ -394,9 +398,10 @@ def emg_rows(cmp: pd.DataFrame, *, run: Run | None = None, emg_curves: dict | No
     ``simulation`` (simulation.csv), also, for the run's path model and for each path model in
     ``others`` (forces of :func:`other_path_models`): the MSE skill score of the normalised part force
     against a sin(theta) ramp (``emg_skill_vs_sin``) and against the movement-axis component of the
-    required moment of ``run``'s simulation.npz (``emg_skill_vs_moment``), and the order of the three
-    parts per angle bin against the EMG's (``emg_order_agreement``, ``emg_order_kendall_tau``); and the
-    baselines' own Pearson r (``emg_pearson_r_sin``, ``emg_pearson_r_moment``, path_model '').
+    required moment of ``run``'s simulation.npz (``emg_skill_vs_moment``), the Pearson r of the other
+    path models, and the order of the three parts per angle bin against the EMG's
+    (``emg_order_agreement``, ``emg_order_kendall_tau``); and the baselines' own Pearson r
+    (``emg_pearson_r_sin``, ``emg_pearson_r_moment``, path_model '').
     """
     own = run.config.paths.model if run is not None else ""
     cite = "Seth et al. 2019, CC BY 4.0"
@@ -408,8 +413,7 @@ def emg_rows(cmp: pd.DataFrame, *, run: Run | None = None, emg_curves: dict | No
                          "line_id": "", "quantity": quantity, "units": "-", "model_value": value,
                          "n_points": r.n_bins, "fraction_inside": r.onoff_agreement,
                          "peak_angle_model_deg": r.onset_force_deg, "peak_angle_ref_deg": r.onset_emg_deg,
-                         "verdict": "agrees" if value >= 0.7 else "partly" if value >= 0.3 else "disagrees",
-                         "path_model": own,
+                         "verdict": _r_verdict(value), "path_model": own,
                          "caveat": "Pearson r of the normalised part force (or activation) and the normalised "
                                    "EMG envelope over elevation; fraction_inside = on/off agreement; peak_angle_* "
                                    f"= onset angles (model, EMG); {cite}"})
@@ -423,55 +427,51 @@ def emg_rows(cmp: pd.DataFrame, *, run: Run | None = None, emg_curves: dict | No
     if others is not None and len(others):
         f = others[others["quantity"] == "force"]
         forces.update({pm: g.rename(columns={"value": "force_n"}) for pm, g in f.groupby("path_model", sort=True)})
-    skill_note = ("MSE skill score 1 - MSE(model, EMG) / MSE(baseline, EMG) of the normalised part force at the EMG "
-                  "bins (> 0: better than the baseline; docs/interpretation.md, 'EMG skill'); peak_angle_* = onset "
+    baseline_name = {"sin": "sin(theta)", "moment": "required movement-axis moment"}
+    skill_note = ("MSE skill score 1 - MSE(model, EMG) / MSE({}, EMG) of the normalised part force at the EMG bins "
+                  "(> 0: better than the baseline; docs/interpretation.md, 'EMG skill'); peak_angle_* = onset "
                   f"angles (model, EMG); {cite}")
+    order_note = ("order of the normalised part forces AC, CL, SC against the normalised EMG of the middle, "
+                  "anterior, posterior deltoid per 5-deg bin: {}; " + cite)
     for mov in sorted(set(simulation["movement"]) & set(emg_curves)):
-        baselines_done = False
+        skills = {}
         for pm, table in forces.items():
             curves = E.force_curves_of(table, movement=mov)
-            skill = E.skill_against_baselines(emg_curves[mov], curves, movement=mov, moment=moment)
-            for s in skill.itertuples():
-                base = {"source": "seth2019_emg", "role": "validation", "movement": mov, "part": s.part,
-                        "line_id": "", "units": "-", "n_points": s.n_bins, "path_model": pm,
-                        "peak_angle_model_deg": s.onset_force_deg, "peak_angle_ref_deg": s.onset_emg_deg}
-                quantities = [("emg_skill_vs_sin", s.skill_vs_sin, skill_note.replace("baseline", "sin(theta)"))]
-                if "skill_vs_moment" in skill:
-                    quantities.append(("emg_skill_vs_moment", s.skill_vs_moment,
-                                       skill_note.replace("baseline", "required movement-axis moment")))
+            skills[pm] = skill = E.skill_against_baselines(emg_curves[mov], curves, movement=mov, moment=moment)
+            for s in skill.to_dict("records"):
+                base = {"source": "seth2019_emg", "role": "validation", "movement": mov, "part": s["part"],
+                        "line_id": "", "units": "-", "n_points": s["n_bins"], "path_model": pm,
+                        "peak_angle_model_deg": s["onset_force_deg"], "peak_angle_ref_deg": s["onset_emg_deg"]}
+                for b, name in baseline_name.items():
+                    if f"skill_vs_{b}" in s:
+                        value = s[f"skill_vs_{b}"]
+                        rows.append({**base, "quantity": f"emg_skill_vs_{b}", "model_value": value,
+                                     "verdict": "n/a" if not np.isfinite(value) else
+                                     "agrees" if value > 0 else "disagrees", "caveat": skill_note.format(name)})
                 if pm != own:
-                    quantities.append(("emg_pearson_r_force", s.pearson_r_force,
-                                       f"Pearson r of the normalised part force and the normalised EMG; {cite}"))
-                for quantity, value, note in quantities:
-                    verdict = ("agrees" if value > 0 else "disagrees") if quantity.startswith("emg_skill") else \
-                        "agrees" if value >= 0.7 else "partly" if value >= 0.3 else "disagrees"
-                    rows.append({**base, "quantity": quantity, "model_value": value,
-                                 "verdict": verdict if np.isfinite(value) else "n/a", "caveat": note})
-                if not baselines_done:
-                    for b in ("sin", "moment"):
-                        if f"pearson_r_{b}" in skill:
-                            value = getattr(s, f"pearson_r_{b}")
-                            rows.append({**base, "path_model": "", "peak_angle_model_deg": np.nan,
-                                         "quantity": f"emg_pearson_r_{b}", "model_value": value,
-                                         "verdict": "agrees" if value >= 0.7 else "partly" if value >= 0.3
-                                         else "disagrees",
-                                         "caveat": f"Pearson r of the baseline ({'sin(theta)' if b == 'sin' else 'required movement-axis moment'}"
-                                                   f", normalised) and the normalised EMG: what r gives a model-free curve; {cite}"})
-            baselines_done = True
+                    rows.append({**base, "quantity": "emg_pearson_r_force", "model_value": s["pearson_r_force"],
+                                 "verdict": _r_verdict(s["pearson_r_force"]),
+                                 "caveat": f"Pearson r of the normalised part force and the normalised EMG; {cite}"})
             order = E.order_agreement(emg_curves[mov], curves, movement=mov)
-            for quantity, value in (("emg_order_agreement", order["fraction_same_order"]),
-                                    ("emg_order_kendall_tau", order["mean_kendall_tau"])):
-                good = value >= (0.8 if quantity == "emg_order_agreement" else 0.6)
-                fair = value >= (0.4 if quantity == "emg_order_agreement" else 0.2)
+            for quantity, value, good, fair, what in (
+                    ("emg_order_agreement", order["fraction_same_order"], 0.8, 0.4,
+                     "share of bins with the same strict order"),
+                    ("emg_order_kendall_tau", order["mean_kendall_tau"], 0.6, 0.2, "mean Kendall tau-b over the bins")):
                 rows.append({"source": "seth2019_emg", "role": "validation", "movement": mov, "part": "",
                              "line_id": "", "quantity": quantity, "units": "-", "model_value": value,
                              "n_points": order["n_bins"], "path_model": pm,
-                             "verdict": "n/a" if not np.isfinite(value) else "agrees" if good else
-                             "partly" if fair else "disagrees",
-                             "caveat": "order of the normalised part forces AC, CL, SC against the normalised EMG "
-                                       "of the middle, anterior, posterior deltoid per 5-deg bin: "
-                                       + ("share of bins with the same strict order" if quantity.endswith("agreement")
-                                          else "mean Kendall tau-b over the bins") + f"; {cite}"})
+                             "verdict": "n/a" if not np.isfinite(value) else "agrees" if value >= good else
+                             "partly" if value >= fair else "disagrees", "caveat": order_note.format(what)})
+        # the baselines' own r: the same for every path model (read from the run's own skill table)
+        for s in skills[own].to_dict("records"):
+            for b, name in baseline_name.items():
+                if f"pearson_r_{b}" in s:
+                    rows.append({"source": "seth2019_emg", "role": "validation", "movement": mov, "part": s["part"],
+                                 "line_id": "", "quantity": f"emg_pearson_r_{b}", "units": "-",
+                                 "model_value": s[f"pearson_r_{b}"], "n_points": s["n_bins"], "path_model": "",
+                                 "peak_angle_ref_deg": s["onset_emg_deg"], "verdict": _r_verdict(s[f"pearson_r_{b}"]),
+                                 "caveat": f"Pearson r of the baseline ({name}, normalised) and the normalised EMG: "
+                                           f"what r gives a curve with no muscle model in it; {cite}"})
     return pd.DataFrame(rows)
 
 
