@@ -358,12 +358,17 @@ def section_proof(lines: list[str], models: dict) -> None:
         "every y, and h(90°) = −x < 0; for z < 0 (anterior), θc = atan(y/|z|) < 90° and h(90°) = z < 0. "
         "(If y ≤ 0 the origin starts below Π and the line never elevates.) So at 90° of abduction every "
         "lateral line with a lateral torus centre, and at 90° of flexion every anterior line with an anterior "
-        "torus centre, is a depressor: a force that only pulls cannot peak there as an elevator, and with "
-        "positive moment arms only up to θc the optimiser's largest forces come at or before θc. Raising the "
-        "origins (the offset of docs/interpretation.md) moves θc later but never to 90°; reaching 82° in "
-        "flexion needs y ≥ |z| tan 82° = 7.1 |z|. Checked numerically by "
+        "torus centre, is a depressor, and past θc a line can add to the elevating moment only by not "
+        "pulling. The thesis's acromial peaks “at 90°” of abduction (A7) and clavicular peak "
+        "“at 82°” of flexion (F3, Table 9.1 CL) ask the lines to lift the arm exactly where they cannot: "
+        f"θc of AC1-4, AC6, AC7 in abduction is {_theta_range(models['abduction'], 'abduction', S.AC_BUT_5)}, "
+        f"θc of CL1-3 in flexion {_theta_range(models['flexion'], 'flexion', S.CL)} (default reading). "
+        "Raising the origins (the offset of docs/interpretation.md) moves θc later but never to 90°; "
+        "reaching 82° in flexion needs y ≥ |z| tan 82° = 7.1 |z|. No tuning of Tables 8.2-8.4 escapes this "
+        "short of putting an origin medial (abduction) or posterior (flexion) of the GH centre, or its torus "
+        "centre on the other side of the movement axis. Checked numerically by "
         "`tests/test_scorecard.py::test_via_point_moment_arm_is_zero_at_the_closed_form_crossing` "
-        "(|m| < 1e-6 m at θc, m < 0 three degrees later). ∎\n")
+        "(|m| < 1e-6 m at θc, m < 0 three degrees later, m = h det[n, C, ν]/|O − C| at every angle). ∎\n")
     readings = {"default (offset fitted)": models}
     try:
         from msk_pipeline.stages.model_build import build_model
@@ -402,6 +407,12 @@ def section_proof(lines: list[str], models: dict) -> None:
                  "contradict from the first angle, whatever the wrap:\n")
     lines.append(table(rows, header))
     lines.append("")
+
+
+def _theta_range(model, movement: str, lines) -> str:
+    idx = [model.line_ids.index(lid) for lid in lines]
+    tc = S.crossing_angles(model.origin_g[idx] * 1000.0, movement)
+    return f"{np.nanmin(tc):.1f}-{np.nanmax(tc):.1f}°" + ("" if np.isfinite(tc).all() else " (some lines do not cross)")
 
 
 def section_emg_skill(lines: list[str]) -> None:
