@@ -150,6 +150,17 @@ def test_force_values_and_inactive_lines():
     assert not r.loc["A6", "hit"] and r.loc["A1", "hit"]
 
 
+def test_a_missed_peak_value_names_the_lines_that_elevate_there():
+    f = abduction_as_stated()
+    f["AC5"] = bump(40.0, 85.0)
+    arms = {lid: np.where(ANGLES < 80, 10.0, -1.0) for lid in S.LINES}
+    arms["AC5"] = np.full(91, 10.0)
+    arms["CL2"] = np.where(ANGLES < 86, 10.0, -1.0)
+    ma = long_table("abduction", "moment_arm_fd_mm", arms)
+    r = S.score_forces(long_table("abduction", "force_n", f), "abduction", moment_arms=ma).set_index("id")
+    assert r.loc["A3", "reason"] == "8.00 times the thesis's value; at 85° 2 line(s) elevate (AC5, CL2)"
+
+
 def test_table_9_1_and_the_totals():
     tables = {"abduction": {"simulation": long_table("abduction", "force_n", abduction_as_stated()),
                             "lengths": long_table("abduction", "length_mm", {"AC1": 200 - 0.1 * ANGLES}),

@@ -294,9 +294,30 @@ def _angle_reason(lines, p: pd.DataFrame, target: float, cross: dict[str, float]
     return f"peaks {text}"
 
 
-def score_forces(simulation: pd.DataFrame, movement: str, *,
-                 crossings: pd.DataFrame | None = None) -> pd.DataFrame:
-    """One row per force statement of ``movement``: id, quote, reading, model, thesis, hit, reason."""
+def elevators_at(moment_arms: pd.DataFrame | None, movement: str, angle_deg: float,
+                 column: str = "moment_arm_fd_mm") -> list[str]:
+    """The lines with a positive moment arm (they elevate) at ``angle_deg``."""
+    if moment_arms is None:
+        return []
+    ma = moment_arms[(moment_arms["movement"] == movement) & np.isclose(moment_arms["angle_deg"], angle_deg)]
+    return [str(x) for x in ma.loc[ma[column] > 0, "line_id"]]
+
+
+def _sharing(moment_arms: pd.DataFrame | None, movement: str, angle_deg: float, column: str) -> str:
+    """'; at A deg k line(s) elevate (...)' for a reason, or '' without moment arms."""
+    if moment_arms is None:
+        return ""
+    up = elevators_at(moment_arms, movement, angle_deg, column)
+    return f"; at {angle_deg:g}° {len(up)} line(s) elevate ({', '.join(up) or 'none'})"
+
+
+def score_forces(simulation: pd.DataFrame, movement: str, *, crossings: pd.DataFrame | None = None,
+                 moment_arms: pd.DataFrame | None = None, column: str = "moment_arm_fd_mm") -> pd.DataFrame:
+    """One row per force statement of ``movement``: id, quote, reading, model, thesis, hit, reason.
+
+    With ``moment_arms``, the reason of a missed peak value names the lines that elevate at the
+    angle of the model's peak (the lines that share the elevating moment there).
+    """
     p = peaks(simulation, movement)
     cross = _crossing_of(crossings, movement)
     rows = []
@@ -323,7 +344,8 @@ def score_forces(simulation: pd.DataFrame, movement: str, *,
             hit = bool(abs(v - s["thesis"]) <= REL_TOL * s["thesis"])
             model = f"{lid} {v:.2f} N at {p.loc[lid, 'peak_angle_deg']:g}°"
             if not hit:
-                reason = f"{v / s['thesis']:.2f} times the thesis's value"
+                reason = (f"{v / s['thesis']:.2f} times the thesis's value"
+                          + _sharing(moment_arms, movement, p.loc[lid, "peak_angle_deg"], column))
         elif kind == "angle":
             chosen = [_largest(p, lines)] if s.get("part_peak") else lines
             errs = [abs(p.loc[lid, "peak_angle_deg"] - s["thesis"]) for lid in chosen]
@@ -365,7 +387,8 @@ def score_forces(simulation: pd.DataFrame, movement: str, *,
     return pd.DataFrame(rows)
 
 
-def score_table_9_1(simulation: pd.DataFrame, *, crossings: pd.DataFrame | None = None) -> pd.DataFrame:
+def score_table_9_1(simulation: pd.DataFrame, *, crossings: pd.DataFrame | None = None,
+                    moment_arms: pd.DataFrame | None = None, column: str = "moment_arm_fd_mm") -> pd.DataFrame:
     """Table 9.1 (flexion): per part, the largest line peak force and its angle against the thesis's.
 
     A thesis force below ``INACTIVE_N`` (SC: 9.8e-4 N) is matched by any peak below it.
@@ -382,7 +405,8 @@ def score_table_9_1(simulation: pd.DataFrame, *, crossings: pd.DataFrame | None 
                      "reading": f"largest {part} line peak = {f_ref:g} N" + (" (< 0.01 N)" if f_ref < INACTIVE_N
                                                                                else " ± 20 %"),
                      "model": f"{lid} {v:.3g} N", "thesis": f"{f_ref:g} N", "hit": hit_f,
-                     "reason": "" if hit_f else f"{v / f_ref:.3g} times the thesis's value"})
+                     "reason": "" if hit_f else f"{v / f_ref:.3g} times the thesis's value"
+                     + _sharing(moment_arms, "flexion", a, column)})
         rows.append({"id": f"T9.1 {part} angle", "movement": "flexion", "quote": "Table 9.1, present study",
                      "reading": f"it peaks at {a_ref:g}° ± 10°", "model": f"{lid} {a:g}°", "thesis": f"{a_ref:g}°",
                      "hit": hit_a, "reason": "" if hit_a else _angle_reason([lid], p, a_ref, cross)})
@@ -412,9 +436,9 @@ def scorecard(tables: dict[str, dict[str, pd.DataFrame]], *, crossings: dict[str
         roles.append(score_roles(t["moment_arms"], mov, crossings=c, column=column, use_crossing=use_crossing,
                                  reference=(reference or {}).get(mov), reference_name=reference_name))
         lengths.append(score_lengths(t["lengths"], mov, crossings=c))
-        forces.append(score_forces(t["simulation"], mov, crossings=c))
+        forces.append(score_forces(t["simulation"], mov, crossings=c, moment_arms=t["moment_arms"], column=column))
         if mov == "flexion":
-            forces.append(score_table_9_1(t["simulation"], crossings=c))
+            forces.append(score_table_9_1(t["simulation"], crossings=c, moment_arms=t["moment_arms"], column=column))
     roles_df = pd.concat(roles, ignore_index=True) if roles else pd.DataFrame(columns=["hit"])
     lengths_df = pd.concat(lengths, ignore_index=True) if lengths else pd.DataFrame(columns=["hit"])
     forces_df = pd.concat(forces, ignore_index=True) if forces else pd.DataFrame(columns=["id", "hit"])
