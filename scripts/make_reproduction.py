@@ -435,18 +435,32 @@ def section_emg_skill(lines: list[str]) -> None:
         "r = Pearson r; SS = MSE skill score 1 − MSE(model)/MSE(baseline) against a sin θ ramp (SS_sin) and "
         "against the movement-axis component of the required moment (SS_M); SS > 0 beats the baseline "
         "(docs/interpretation.md, “EMG skill”). The baselines' own r is what a curve with no muscle model in it "
-        "scores. Rows of validation.csv (`emg_skill_vs_sin`, `emg_skill_vs_moment`, `emg_pearson_r_force`, "
+        "scores. A part force that is mostly passive (a stretched line, third column) can follow the EMG's rise "
+        "without any activation. Rows of validation.csv (`emg_skill_vs_sin`, `emg_skill_vs_moment`, `emg_pearson_r_force`, "
         "`emg_order_agreement`, `emg_order_kendall_tau`; column `path_model`).\n")
+    passive = {}
+    for mov in S.MOVEMENTS:
+        sim = load(f"thesis_{mov}", "simulation.csv")
+        if sim is not None and "passive_force_n" in sim:
+            tot = sim.groupby(["part", "angle_deg"])[["force_n", "passive_force_n"]].sum()
+            for part, g in tot.groupby(level="part"):
+                i = g["force_n"].idxmax()
+                passive[(mov, part)] = g.loc[i, "passive_force_n"] / g.loc[i, "force_n"] if g.loc[i, "force_n"] > 0 \
+                    else np.nan
     rows = []
     for mov in S.MOVEMENTS:
         for part in E_PARTS:
-            row = [mov, part, f"{val.get((mov, part, '', 'emg_pearson_r_sin'), np.nan):.2f}",
+            row = [mov, part, f"{passive.get((mov, part), np.nan):.2f}",
+                   f"{val.get((mov, part, '', 'emg_pearson_r_sin'), np.nan):.2f}",
                    f"{val.get((mov, part, '', 'emg_pearson_r_moment'), np.nan):.2f}"]
             for pm in models:
                 row.append(" / ".join(f"{val.get((mov, part, pm, q), np.nan):+.2f}" for q in
                                       ("emg_pearson_r_force", "emg_skill_vs_sin", "emg_skill_vs_moment")))
             rows.append(row)
-    lines.append(table(rows, ["movement", "part", "r of sin θ", "r of the moment",
+    own = v.loc[v["quantity"] == "emg_pearson_r_activation", "path_model"]     # rows of the runs' own model
+    lines.append(table(rows, ["movement", "part", f"passive share of the {own.iloc[0] if len(own) else ''} part "
+                              "force at its peak",
+                              "r of sin θ", "r of the moment",
                               *[f"{pm}: r / SS_sin / SS_M" for pm in models]]))
     onset = v[v["quantity"] == "emg_skill_vs_sin"].set_index(["movement", "part", "path_model"])
     rows = []
