@@ -370,10 +370,11 @@ def section_proof(lines: list[str], models: dict) -> None:
         "`tests/test_scorecard.py::test_via_point_moment_arm_is_zero_at_the_closed_form_crossing` "
         "(|m| < 1e-6 m at θc, m < 0 three degrees later, m = h det[n, C, ν]/|O − C| at every angle). ∎\n")
     readings = {"default (offset fitted)": models}
+    from msk_pipeline.errors import MskError
+    from msk_pipeline.stages.model_build import build_model
     try:
-        from msk_pipeline.stages.model_build import build_model
         readings["literal Table 8.2"] = {m: build_model(thesis_run(m, "_literal")) for m in S.MOVEMENTS}
-    except Exception as exc:                                     # the literal configs are optional
+    except MskError as exc:                                      # the literal configs are optional
         lines.append(f"(literal reading not computed: {exc})\n")
     rows = []
     base = models["abduction"]
@@ -458,8 +459,8 @@ def section_emg_skill(lines: list[str]) -> None:
                                       ("emg_pearson_r_force", "emg_skill_vs_sin", "emg_skill_vs_moment")))
             rows.append(row)
     own = v.loc[v["quantity"] == "emg_pearson_r_activation", "path_model"]     # rows of the runs' own model
-    lines.append(table(rows, ["movement", "part", f"passive share of the {own.iloc[0] if len(own) else ''} part "
-                              "force at its peak",
+    passive_head = f"passive share of the {own.iloc[0] if len(own) else ''} part force at its peak"
+    lines.append(table(rows, ["movement", "part", passive_head,
                               "r of sin θ", "r of the moment",
                               *[f"{pm}: r / SS_sin / SS_M" for pm in models]]))
     onset = v[v["quantity"] == "emg_skill_vs_sin"].set_index(["movement", "part", "path_model"])

@@ -487,7 +487,7 @@ def order_agreement(emg_curves: pd.DataFrame, model_curves: pd.DataFrame, *, mov
         taus.append(t)
     taus = np.asarray(taus, float)
     ok = np.isfinite(taus)
-    return {"movement": movement, "n_bins": int(len(taus)),
+    return {"movement": movement, "n_bins": len(taus),
             "fraction_same_order": float(np.mean(np.isclose(taus, 1.0))) if len(taus) else float("nan"),
             "mean_kendall_tau": float(taus[ok].mean()) if ok.any() else float("nan")}
 

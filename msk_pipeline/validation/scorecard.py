@@ -222,7 +222,7 @@ def score_roles(moment_arms: pd.DataFrame, movement: str, *, crossings: pd.DataF
                            "these angles")
         rows.append({"movement": movement, "line_id": lid, "part": g["part"].iloc[0],
                      "statement": ROLE_QUOTES[movement], "stated_role": "elevator" if sign > 0 else "depressor",
-                     "fraction_agree": float(1.0 - bad.mean()), "n_angles": int(len(a)),
+                     "fraction_agree": float(1.0 - bad.mean()), "n_angles": len(a),
                      "first_disagree_deg": float(a[bad].min()) if bad.any() else np.nan,
                      "last_disagree_deg": float(a[bad].max()) if bad.any() else np.nan,
                      "crossing_deg": tc, "hit": hit, "how": how, "reason": reason})
@@ -332,8 +332,9 @@ def score_forces(simulation: pd.DataFrame, movement: str, *, crossings: pd.DataF
             mine = p.loc[lines, "peak_force_n"]
             best = mine.max() if s.get("any") else mine.min()
             hit = bool(best > rivals.loc[top_rival, "peak_force_n"])
-            model = (f"{'largest' if s.get('any') else 'smallest'} of them {mine.idxmax() if s.get('any') else mine.idxmin()} "
-                     f"{best:.2f} N; largest other {top_rival} {rivals.loc[top_rival, 'peak_force_n']:.2f} N")
+            which = mine.idxmax() if s.get("any") else mine.idxmin()
+            model = (f"{'largest' if s.get('any') else 'smallest'} of them {which} {best:.2f} N; "
+                     f"largest other {top_rival} {rivals.loc[top_rival, 'peak_force_n']:.2f} N")
             if not hit:
                 reason = f"{top_rival} peaks higher ({rivals.loc[top_rival, 'peak_force_n']:.2f} N at " \
                          f"{rivals.loc[top_rival, 'peak_angle_deg']:g}°)"
@@ -377,7 +378,8 @@ def score_forces(simulation: pd.DataFrame, movement: str, *, crossings: pd.DataF
             else:
                 hit = bool((ratios < MINOR_SHARE).all())
                 thesis = f"< {MINOR_SHARE:.0%} of CL"
-            model = ", ".join(f"{lid} {p.loc[lid, 'peak_force_n']:.2f} N ({x:.2f} of {ref})" for lid, x in ratios.items())
+            model = ", ".join(f"{lid} {p.loc[lid, 'peak_force_n']:.2f} N ({x:.2f} of {ref})"
+                              for lid, x in ratios.items())
             if not hit:
                 reason = f"ratio to {ref} ({r:.2f} N at {p.loc[ref, 'peak_angle_deg']:g}°) out of range"
         else:
@@ -422,9 +424,9 @@ def scorecard(tables: dict[str, dict[str, pd.DataFrame]], *, crossings: dict[str
 
     ``tables[movement]`` holds ``lengths``, ``moment_arms``, ``simulation`` (artefact layouts);
     ``crossings[movement]`` the crossing table; ``reference[movement]`` the moment arms of another
-    path model named in the reasons of the role misses (:func:`score_roles`).  Returns ``roles``, ``lengths``, ``forces`` (the
-    Section 8.6 force statements and Table 9.1) and ``totals`` (one row: abduction_of_10, flexion_of_7,
-    roles_of_24, lengths_of_24, table_9_1_of_6).
+    path model named in the reasons of the role misses (:func:`score_roles`).  Returns ``roles``,
+    ``lengths``, ``forces`` (the Section 8.6 force statements and Table 9.1) and ``totals`` (one row:
+    abduction_of_10, flexion_of_7, roles_of_24, lengths_of_24, table_9_1_of_6, mean_fraction_roles).
     """
     crossings = crossings or {}
     roles, lengths, forces = [], [], []
