@@ -276,8 +276,16 @@ def section_scorecard(lines: list[str]) -> None:
         "`force_n`, the line's total force (what Figs. 8.11 and 8.15 plot). θc: "
         + ", ".join(f"{m} from {source[m]}" for m in S.MOVEMENTS) + ".\n")
     lines.append("### Totals per path model\n")
+    # the other shipped readings of the thesis subject, from their own artefacts (run's path model only)
+    variants = {}
+    for suffix, label in (("_axis", "movement axis enforced"), ("_literal", "literal Table 8.2")):
+        t = {mov: {k: load(f"thesis_{mov}{suffix}", f"{k}.csv") for k in ("lengths", "moment_arms", "simulation")}
+             for mov in S.MOVEMENTS}
+        c = {mov: load(f"thesis_{mov}{suffix}", "crossings.csv") for mov in S.MOVEMENTS}
+        if all(v is not None for tm in t.values() for v in tm.values()):
+            variants[f"{own} ({label}: runs thesis_*{suffix})"] = S.scorecard(t, crossings=c)
     rows = []
-    for pm, card in cards.items():
+    for pm, card in {**cards, **variants}.items():
         t = card["totals"].iloc[0]
         rows.append([pm, f"{int(t['abduction_of_10'])}/10", f"{int(t['flexion_of_7'])}/7",
                      f"{int(t['roles_of_24'])}/24", f"{t['mean_fraction_roles']:.3f}",
