@@ -12,8 +12,10 @@ below the 500 Hz Nyquist frequency of a 1000 Hz recording, so 450 Hz is used);
 see docs/notes/validation.md.  Time is mapped to humerothoracic (HT) elevation
 with the synchronous motion capture; envelopes of the raising phase are
 averaged in elevation bins.  The comparison with the model (Figs. 9.9-9.11)
-uses normalised curves over 0-90 deg: Pearson correlation over angle and the
-agreement of the on/off pattern.
+uses normalised curves over 0-90 deg: Pearson correlation over angle, the
+agreement of the on/off pattern, the MSE skill score against model-free
+baselines (a sin theta ramp, the required movement-axis moment) and the order
+of the three parts per angle bin (docs/interpretation.md, "EMG skill").
 
 Muscles map to the model's parts: anterior deltoid (AD) -> clavicular (CL),
 middle (MD) -> acromial (AC), posterior (PD) -> scapular (SC).
