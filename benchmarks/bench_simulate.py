@@ -12,8 +12,8 @@ from _common import bench, median_time  # noqa: E402
 
 from msk_pipeline.config.load import load_run_config  # noqa: E402
 from msk_pipeline.core.testing import two_line_model  # noqa: E402
-from msk_pipeline.stages.model_build import build_model  # noqa: E402
-from msk_pipeline.stages.simulate import forces_for_paths, kinematics_of, paths_of, simulate_model  # noqa: E402
+from msk_pipeline.model.build import build_model  # noqa: E402
+from msk_pipeline.model.simulation import forces_for_paths, kinematics_of, paths_of, simulate_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -19,7 +19,7 @@ from msk_pipeline.config import load_subject
 from msk_pipeline.core.calibration import TABLE_9_2_MEAN_M, fit_origin_offset, with_origin_offset
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.paths import compute_paths
-from msk_pipeline.stages.model_build import model_from_tables
+from msk_pipeline.model.build import model_from_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Section 8.6: lines with elevating (agonist) moment arms

@@ -215,8 +215,9 @@ def crossings_of(run, model, movement: str) -> tuple[pd.DataFrame, str]:
 def path_model_tables(run, model, path_model: str) -> dict[str, pd.DataFrame] | None:
     """lengths, moment_arms, simulation of one path model: the run's artefacts for its own model, else
     computed in memory through the library (simulate_model, moment_arm_table) with ``paths.model`` set."""
-    from msk_pipeline.stages.moment_arms import moment_arm_table
-    from msk_pipeline.stages.simulate import simulate_model, simulation_tables
+    from msk_pipeline.model.moment_arms import moment_arm_table
+    from msk_pipeline.model.simulation import simulate_model
+    from msk_pipeline.model.tables import simulation_tables
 
     if path_model == run.config.paths.model:
         t = {k: load(run.config.name, f"{k}.csv") for k in ("lengths", "moment_arms", "simulation")}
@@ -233,7 +234,7 @@ def mark(hit: bool) -> str:
 
 
 def section_scorecard(lines: list[str]) -> None:
-    from msk_pipeline.stages.model_build import build_model
+    from msk_pipeline.model.build import build_model
 
     runs, models, crossings, source = {}, {}, {}, {}
     for mov in S.MOVEMENTS:
@@ -379,7 +380,7 @@ def section_proof(lines: list[str], models: dict) -> None:
         "(|m| < 1e-6 m at θc, m < 0 three degrees later, m = h det[n, C, ν]/|O − C| at every angle). ∎\n")
     readings = {"default (offset fitted)": models}
     from msk_pipeline.errors import MskError
-    from msk_pipeline.stages.model_build import build_model
+    from msk_pipeline.model.build import build_model
     try:
         readings["literal Table 8.2"] = {m: build_model(thesis_run(m, "_literal")) for m in S.MOVEMENTS}
     except MskError as exc:                                      # the literal configs are optional

@@ -126,7 +126,8 @@ def bp3d_model(tmp_path_factory):
     from msk_pipeline.io.manifest import RunFolder
     from msk_pipeline.io.meshes import load_mesh, mesh_bytes
     from msk_pipeline.stages.attachments import mesh_name, run_attachments
-    from msk_pipeline.stages.model_build import build_model
+    from msk_pipeline.model.build import build_model
+    from msk_pipeline.stages.inputs import read_front_end
     from msk_pipeline.stages.tori import run_tori
 
     run = load_run_config(CONFIGS / "bodyparts3d_abduction.yaml")
@@ -138,7 +139,7 @@ def bp3d_model(tmp_path_factory):
         folder.write_bytes(mesh_name(name), mesh_bytes(load_mesh(run.subject_file(rel))), stage="clean-mesh")
     run_attachments(run)
     run_tori(run)
-    return build_model(run)
+    return build_model(run, read_front_end(run.folder))
 
 
 @pytest.fixture(params=["thesis", "literal", "bundled", "bodyparts3d"])

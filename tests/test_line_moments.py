@@ -54,12 +54,12 @@ def test_default_moment_is_the_frozen_torus_moment(thesis_model, kin):
 
 def _simulate(config: str, **params):
     from msk_pipeline.config import load_run_config
-    from msk_pipeline.stages.simulate import simulate_in_memory
+    from msk_pipeline import simulate
 
     run = load_run_config(CONFIGS / config)
     if params:
         run = run.with_config(run.config.set_params(**params))
-    return simulate_in_memory(run)
+    return simulate(run)
 
 
 @pytest.mark.parametrize("config", ["thesis_abduction.yaml", "thesis_flexion.yaml", "flexion.yaml"])
@@ -76,7 +76,7 @@ def test_lines_only_pull(config):
 
 def test_moment_balance_per_frame():
     """required = muscles + reserve + residual, per axis and frame (moments.csv's columns add up)."""
-    from msk_pipeline.stages.simulate import moments_table
+    from msk_pipeline.model.tables import moments_table
 
     res = _simulate("thesis_flexion_axis.yaml")
     m = moments_table(res)

@@ -48,9 +48,11 @@ def test_causes():
                                     "thesis_flexion_literal.yaml", "extension.yaml"])
 def test_shipped_configs_pull_and_every_jump_has_a_cause(config):
     from msk_pipeline.config import load_run_config
-    from msk_pipeline.stages.simulate import simulate_in_memory, simulation_tables
+    from msk_pipeline import build_model, simulate
+    from msk_pipeline.model.tables import simulation_tables
 
-    res = simulate_in_memory(load_run_config(CONFIGS / config))
+    run = load_run_config(CONFIGS / config)
+    res = simulate(run, build_model(run))
     assert (res.forces.total_force_n >= 0).all()
     table = simulation_tables(res)["plausibility.csv"]
     jumps = table[table["kind"] == "force_jump"]

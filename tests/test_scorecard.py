@@ -211,8 +211,8 @@ def test_via_point_moment_arm_is_zero_at_the_closed_form_crossing(movement):
     from msk_pipeline.config.load import load_run_config
     from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm
     from msk_pipeline.core.paths import compute_paths
-    from msk_pipeline.stages.model_build import build_model
-    from msk_pipeline.stages.simulate import kinematics_of
+    from msk_pipeline.model.build import build_model
+    from msk_pipeline.model.simulation import kinematics_of
 
     run = load_run_config(CONFIGS / f"thesis_{movement}.yaml")
     model, kin = build_model(run), kinematics_of(run)

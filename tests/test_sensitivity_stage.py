@@ -24,7 +24,7 @@ def counting(run):
 
 
 def test_real_simulation_baseline_matches_a_direct_simulation(tmp_path):
-    from msk_pipeline.stages.simulate import simulate_in_memory
+    from msk_pipeline import simulate as simulate_in_memory
 
     run = make_run(tmp_path, step_deg=10.0)
     cfg = SensitivityConfig.model_validate({**ONLY_OAT, "oat": {"draws": 2, "parameters": [

@@ -140,7 +140,7 @@ def derived_values(run: Run, *, mass: bool = True, radii: bool = True) -> dict[s
     line's ``torus_radius_mm`` (Step II of Section 7.2, subjects given as tables);
     ``mass`` / ``radii`` false skip what is not needed (building the model costs time).
     """
-    from msk_pipeline.stages.model_build import model_from_tables, segment_of
+    from msk_pipeline.model.build import model_from_tables, segment_of
 
     subject = run.subject
     out: dict[str, float] = {}
@@ -312,16 +312,16 @@ def forces_of(result, kind: str = "total") -> np.ndarray:
 
 def default_evaluator(run: Run):
     """The project's evaluation: build the model of ``run`` and simulate its movement."""
-    from msk_pipeline.stages.simulate import simulate_in_memory
+    from msk_pipeline.model import build_model, simulate_model
 
-    return simulate_in_memory(run)
+    return simulate_model(run, build_model(run), with_points=False)
 
 
 def line_layout(run: Run) -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]:
     """(line ids, part ids, part index of each line) of a subject given as tables."""
     parts = run.subject.parts
     if not all(p.lines is not None for p in parts):
-        from msk_pipeline.stages.model_build import build_model
+        from msk_pipeline.model.build import build_model
 
         model = build_model(run)
         return tuple(model.line_ids), tuple(model.part_ids), np.asarray(model.part_index, dtype=int)

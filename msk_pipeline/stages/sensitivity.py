@@ -210,7 +210,7 @@ def run_sensitivity(run: Run, *, jobs: int | None = None, scheduler: Any = None,
         default ``sensitivity.execution.scheduler``.
     resume : reuse the complete chunks of an interrupted run with the same inputs.
     progress : progress bar (default: ``sensitivity.execution.progress``, on a terminal only).
-    evaluator : ``run -> result`` with ``.forces`` (default: ``simulate_in_memory``).
+    evaluator : ``run -> result`` with ``.forces`` (default: the model layer's ``simulate_model``).
     config : override of the ``sensitivity`` section.
     plots : also write the PNG figures.
 
@@ -219,8 +219,9 @@ def run_sensitivity(run: Run, *, jobs: int | None = None, scheduler: Any = None,
     """
     cfg = config or sensitivity_config(run)
     # a mesh subject is studied through the tables its front-end stages derived (attachments, tori)
-    from msk_pipeline.stages.model_build import tables_subject
-    run = run.with_config(run.config, tables_subject(run))
+    from msk_pipeline.model.build import tables_subject
+    from msk_pipeline.stages.inputs import front_end_of
+    run = run.with_config(run.config, tables_subject(run.subject, front_end_of(run)))
     ex = cfg.execution
     jobs = ex.jobs if jobs is None else jobs
     scheduler = ex.scheduler if scheduler is None else scheduler

@@ -1,24 +1,43 @@
 """Build the :class:`~msk_pipeline.core.model.ShoulderModel` of a run.
 
 Geometry comes from the subject's tables (thesis Tables 8.2-8.4) or, for a
-subject given as meshes, from the artefacts of the ``attachments`` and
-``tori`` stages in the run folder.  A part's F_max (Table 8.6) and PCSA
-(Table 8.1) are shared equally among its lines (docs/interpretation.md).
+subject given as meshes, from the tables the ``attachments`` and ``tori``
+stages made of it (a :class:`FrontEnd`, read by
+:func:`msk_pipeline.io.front_end.read_front_end`).  A part's F_max (Table 8.6)
+and PCSA (Table 8.1) are shared equally among its lines
+(docs/interpretation.md).  No file access here.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from msk_pipeline.config.load import Run
 from msk_pipeline.config.subject import SubjectConfig
 from msk_pipeline.core.model import A_REST, BoneEllipse, HillParameters, Segment, ShoulderModel
 from msk_pipeline.errors import ArtefactError, ConfigError
-from msk_pipeline.io.manifest import RunFolder
 
 MM = 1e-3
+
+
+@dataclass(frozen=True)
+class FrontEnd:
+    """The tables of a mesh subject made by the ``attachments`` and ``tori`` stages."""
+
+    attachments: pd.DataFrame
+    tori: pd.DataFrame
+    pcsa: pd.DataFrame
+    bone_ellipse: pd.DataFrame
+    frames: pd.DataFrame
+    folder: str = ""          # where they were read from, for messages
+
+    def file(self, name: str) -> str:
+        return str(Path(self.folder) / name)
 
 
 def segment_of(subject: SubjectConfig):
@@ -107,31 +126,29 @@ def _assemble(subject, ids, part_of_line, origin_g, insertion_h, torus_h, radius
         bone_ellipse=ellipse)
 
 
-def tables_subject(run: Run) -> SubjectConfig:
-    """The run's subject with its lines as tables.
+def tables_subject(subject: SubjectConfig, front_end: FrontEnd | None = None) -> SubjectConfig:
+    """The subject with its lines as tables.
 
     A subject given as tables is returned as it is; for a subject given as
-    meshes the tables come from the artefacts of the ``attachments`` and
-    ``tori`` stages (the thesis's Tables 8.1-8.4 of this subject), so that the
-    simulation and the sensitivity analysis treat both alike.
+    meshes the tables come from ``front_end`` (the thesis's Tables 8.1-8.4 of
+    this subject), so that the simulation and the sensitivity analysis treat
+    both alike.
     """
-    subject = run.subject
     if subject.has_tables:
         return subject
-    folder = RunFolder(run.folder)
-    att = folder.read_csv("attachments.csv", expect_stage="attachments")
-    tori = folder.read_csv("tori.csv", expect_stage="tori")
-    pcsa = folder.read_csv("pcsa.csv", expect_stage="attachments")
-    ell = folder.read_csv("bone_ellipse.csv", expect_stage="tori")
-    frames = folder.read_csv("frames.csv", expect_stage="attachments")
+    if front_end is None:
+        raise ArtefactError("a subject given as meshes needs the tables of `msk attachments` and `msk tori`",
+                            field="meshes")
+    att, tori, pcsa = front_end.attachments, front_end.tori, front_end.pcsa
+    ell, frames = front_end.bone_ellipse, front_end.frames
     merged = att.merge(tori[["line_id", "x_mm", "y_mm", "z_mm", "radius_mm"]], on="line_id", how="left")
     if merged["radius_mm"].isna().any():
         raise ArtefactError("attachments.csv and tori.csv do not name the same lines; rerun `msk tori`",
-                            file=str(run.folder / "tori.csv"))
+                            file=front_end.file("tori.csv"))
     known = {p.id for p in subject.parts}
     unknown = sorted(set(merged["part"]) - known)
     if unknown:
-        raise ArtefactError(f"parts {unknown} are not in the subject file", file=str(run.folder / "attachments.csv"))
+        raise ArtefactError(f"parts {unknown} are not in the subject file", file=front_end.file("attachments.csv"))
     if "frame" in frames:
         frames = frames[frames["frame"] == "humerus"]
     point = dict(zip(frames["name"], frames[["x_mm", "y_mm", "z_mm"]].to_numpy(float).tolist()))
@@ -148,7 +165,7 @@ def tables_subject(run: Run) -> SubjectConfig:
             rows = merged[merged["part"] == part["id"]]
             if rows.empty:
                 raise ArtefactError(f"part {part['id']} has zero lines in attachments.csv",
-                                    file=str(run.folder / "attachments.csv"))
+                                    file=front_end.file("attachments.csv"))
             if part["pcsa_cm2"] is None:
                 part["pcsa_cm2"] = float(pcsa_by_part[part["id"]])
             part["lines"] = [{"id": r.line_id,
@@ -159,6 +176,6 @@ def tables_subject(run: Run) -> SubjectConfig:
     return SubjectConfig.model_validate(data)
 
 
-def build_model(run: Run) -> ShoulderModel:
-    """The model of a run: from its subject's tables, or from the mesh stages' artefacts."""
-    return model_from_tables(tables_subject(run))
+def build_model(run: Run, front_end: FrontEnd | None = None) -> ShoulderModel:
+    """The model of a run: from its subject's tables, or from the mesh stages' tables."""
+    return model_from_tables(tables_subject(run.subject, front_end))

@@ -1,0 +1,33 @@
+"""The moment-arm table of a run: three methods (Sections 6.4, 8.5), no file access.
+
+Columns ``moment_arm_mm`` (4th-order polynomial fit of L(theta), the thesis's method),
+``moment_arm_fd_mm`` (central differences on the path: the tendon excursion, what OpenSim's
+``computeMomentArm`` reports), ``moment_arm_geom_mm`` (line of action about the movement
+axis: what the dynamics uses) and the moment-arm vector ``r x u`` in the ISB thorax frame
+(``moment_arm_isb_x_mm`` ...).  Positive = the line elevates the arm in this movement.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from msk_pipeline.config.load import Run
+from msk_pipeline.core.model import ShoulderModel
+from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm, polynomial_moment_arm
+from msk_pipeline.model.simulation import TO_ISB, kinematics_of, paths_of
+from msk_pipeline.model.tables import long_table
+
+
+def moment_arm_table(run: Run, model: ShoulderModel) -> pd.DataFrame:
+    """The moment-arm table of ``model`` through the run's movement."""
+    kin = kinematics_of(run)
+    paths = paths_of(run, model, kin.rotation)
+    ma = run.config.moment_arms
+    poly = polynomial_moment_arm(kin.angles_deg, paths.lengths, order=ma.polynomial_order)
+    fd = perturbation_moment_arm(lambda rot: paths_of(run, model, rot).lengths, kin, step_deg=ma.fd_step_deg)
+    geom = geometric_moment_arm(paths.arms, kin.axis)
+    isb = np.einsum("ij,fnj->fni", TO_ISB, paths.arms) * 1e3
+    return long_table(kin, model, {"moment_arm_mm": poly * 1e3, "moment_arm_fd_mm": fd * 1e3,
+                                   "moment_arm_geom_mm": geom * 1e3, "moment_arm_isb_x_mm": isb[..., 0],
+                                   "moment_arm_isb_y_mm": isb[..., 1], "moment_arm_isb_z_mm": isb[..., 2]})

@@ -1,0 +1,157 @@
+"""Simulation of a run's model: kinematics, paths, forces and diagnostics (no file access).
+
+``simulate_model(run, model)`` is the whole computation of ``msk simulate``: the movement of
+the run config, the paths of its path model, the Hill forces, inverse dynamics and static
+optimisation, and the degenerate cases met on the way.  :mod:`msk_pipeline.model.tables`
+turns its result into the artefact tables.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from msk_pipeline.config.load import Run
+from msk_pipeline.core.forces import ForceResult
+from msk_pipeline.core.kinematics import Kinematics, movement_kinematics
+from msk_pipeline.core.model import A_REST, ShoulderModel
+from msk_pipeline.core.moment_arms import virtual_work_moments
+from msk_pipeline.core.paths import PathResult, compute_paths
+from msk_pipeline.core.torus import FLAG_INSIDE, FLAG_ON_AXIS
+from msk_pipeline.errors import Diagnostics
+from msk_pipeline.model.build import segment_of
+
+#: thesis global frame -> ISB thorax frame (Wu et al. 2005: X anterior, Y superior, Z lateral)
+TO_ISB = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+def kinematics_of(run: Run) -> Kinematics:
+    m = run.config.movement
+    return movement_kinematics(m.kind, start_deg=m.start_deg, stop_deg=m.stop_deg, step_deg=m.step_deg,
+                               duration_s=m.duration_s, profile=m.profile, plane_deg=m.plane_deg,
+                               name=m.name)
+
+
+def paths_of(run: Run, model: ShoulderModel, rotation: np.ndarray, *, path_model: str | None = None,
+             with_points: bool = True) -> PathResult:
+    p = run.config.paths
+    obstacles = None
+    chosen = path_model or p.model
+    if chosen == "obstacle_set":
+        obstacles = obstacles_of(p.obstacles, model)
+    return compute_paths(model, rotation, path_model=chosen, bulging=p.bulging,
+                         bone_correction_on=p.bone_correction, arc_points=p.arc_points, obstacles=obstacles,
+                         with_points=with_points, torus_radius=p.torus_radius)
+
+
+def obstacles_of(cfg, model: ShoulderModel):
+    """The obstacle set of a run: the configured shapes, or one sphere on the humeral head."""
+    from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles
+
+    if not cfg.shapes:
+        head = None if cfg.head_radius_mm is None else cfg.head_radius_mm * 1e-3
+        return default_obstacles(model, head, margin=cfg.margin_mm * 1e-3)
+    shapes, line_obstacle, sense = [], np.full(model.n_lines, -1), np.zeros(model.n_lines, dtype=int)
+    for k, spec in enumerate(cfg.shapes):
+        shape = {"kind": spec.kind, "centre_h": np.asarray(spec.centre_mm) * 1e-3, "name": f"{spec.kind}{k}"}
+        if spec.radius_mm is not None:
+            shape["radius"] = spec.radius_mm * 1e-3
+        if spec.axis is not None:
+            shape["axis_h"] = np.asarray(spec.axis)
+        if spec.semi_axes_mm is not None:
+            shape["semi_axes"] = np.asarray(spec.semi_axes_mm) * 1e-3
+        shapes.append(shape)
+        for j, lid in enumerate(model.line_ids):
+            if spec.lines is None or lid in spec.lines:
+                line_obstacle[j], sense[j] = k, spec.sense
+    return Obstacles.build(shapes, line_obstacle, sense)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Everything computed for one run, in SI units."""
+
+    model: ShoulderModel
+    kinematics: Kinematics
+    paths: PathResult
+    forces: ForceResult
+    diagnostics: Diagnostics
+    enforce: str = "all"
+    segment_table: pd.DataFrame | None = None
+
+    @property
+    def active(self) -> np.ndarray:
+        return self.forces.active_force_n
+
+    @property
+    def line_ids(self):
+        return self.model.line_ids
+
+    @property
+    def angles_deg(self):
+        return self.kinematics.angles_deg
+
+
+def _add_frame_range(diag: Diagnostics, kind: str, hit: np.ndarray, angles_deg: np.ndarray, movement: str,
+                     template: str, line_id: str = "") -> None:
+    """One diagnostic for the frames where ``hit`` (F,) is true; ``template`` may use {n}, {first}, {last}."""
+    frames = np.flatnonzero(hit)
+    first, last = float(angles_deg[frames[0]]), float(angles_deg[frames[-1]])
+    diag.add(kind, template.format(n=frames.size, first=f"{first:g}", last=f"{last:g}"), movement=movement,
+             line_id=line_id, n_frames=int(frames.size), first_angle_deg=first, last_angle_deg=last)
+
+
+def path_diagnostics(movement: str, angles_deg: np.ndarray, line_ids, flags: np.ndarray) -> Diagnostics:
+    diag = Diagnostics()
+    for bit, kind, text in ((FLAG_INSIDE, "attachment_inside_torus",
+                             "attachment inside its torus circle: wrapped on the circle through it"),
+                            (FLAG_ON_AXIS, "attachment_on_torus_axis",
+                             "attachment on the torus axis: wrapping plane undefined")):
+        hit = (flags & bit) != 0
+        for j in np.flatnonzero(hit.any(axis=0)):
+            _add_frame_range(diag, kind, hit[:, j], angles_deg, movement,
+                             f"{line_ids[j]}: {text} at {{n}} frame(s), {{first}}-{{last}} deg", line_ids[j])
+    return diag
+
+
+def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: PathResult):
+    """Hill model, inverse dynamics and static optimisation for given paths (a ForceResult)."""
+    from msk_pipeline.core.forces import chain_rule_velocities, muscle_forces
+
+    d = run.config.dynamics
+    if d.passive_slack == "rest_length":
+        slack = paths_of(run, model, A_REST[None], path_model=paths.model, with_points=False).lengths[0]
+        model = model.replace(hill=dataclasses.replace(model.hill, l_ofib=slack))
+    if d.line_moments == "virtual_work":
+        arms = virtual_work_moments(lambda rot: paths_of(run, model, rot, path_model=paths.model,
+                                                         with_points=False).lengths, kin.rotation)
+    else:
+        arms = paths.arms
+    return muscle_forces(model, kin.time_s, kin.rotation, kin.omega, kin.alpha, paths.lengths, arms,
+                         gravity_m_s2=d.gravity_m_s2, cost_exponent=d.cost_exponent, enforce=d.enforce,
+                         axis=kin.axis, reserve_weight=d.reserve_weight, include_passive=d.include_passive,
+                         action_dir=paths.action_dir,
+                         velocities_m_s=chain_rule_velocities(kin.angles_deg, paths.lengths, kin.elevation_rate))
+
+
+def simulate_model(run: Run, model: ShoulderModel, *, with_points: bool = True) -> SimulationResult:
+    """Paths and forces of ``model`` through the run's movement (pure: no files)."""
+    kin = kinematics_of(run)
+    paths = paths_of(run, model, kin.rotation, with_points=with_points)
+    forces = forces_for_paths(run, model, kin, paths)
+    diag = path_diagnostics(kin.movement, kin.angles_deg, model.line_ids, paths.flags)
+    need = np.asarray(forces.needs_reserve)
+    if need.any():
+        peak = float(np.linalg.norm(forces.reserve_nm, axis=1).max())
+        _add_frame_range(diag, "reserve_torque", need, kin.angles_deg, kin.movement,
+                         f"{{n}} frame(s) need reserve torques ({{first}}-{{last}} deg, peak {peak:.3g} N m)")
+    bad = ~np.asarray(forces.converged)
+    if bad.any():
+        _add_frame_range(diag, "optimisation_not_converged", bad, kin.angles_deg, kin.movement,
+                         "static optimisation did not converge at {n} frame(s) ({first}-{last} deg)")
+    _, seg_table = segment_of(run.subject)
+    return SimulationResult(model=model, kinematics=kin, paths=paths, forces=forces, diagnostics=diag,
+                            enforce=run.config.dynamics.enforce, segment_table=seg_table)
