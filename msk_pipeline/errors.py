@@ -29,6 +29,17 @@ class MskError(Exception):
         return " ".join(text.split())
 
 
+class InputError(MskError, ValueError):
+    """A bad argument to a library function (a shape, a non-finite value, an out-of-range number).
+
+    Both the project's error (the CLI prints it in one line) and a ``ValueError``, so that
+    library callers can catch the standard type:
+
+    >>> issubclass(InputError, ValueError) and issubclass(InputError, MskError)
+    True
+    """
+
+
 class ConfigError(MskError):
     """A configuration file that does not parse or does not validate."""
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from msk_pipeline.core.model import Segment
-from msk_pipeline.errors import MskError
+from msk_pipeline.errors import InputError
 
 
 def gravity_vector(gravity_m_s2) -> np.ndarray:
@@ -28,7 +28,7 @@ def gravity_vector(gravity_m_s2) -> np.ndarray:
     if g.shape == ():
         return np.array([0.0, -float(g), 0.0])
     if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise MskError(f"expected a number or a 3-vector, got shape {g.shape}", field="gravity_m_s2")
+        raise InputError(f"expected a number or a 3-vector, got shape {g.shape}", field="gravity_m_s2")
     return g
 
 
@@ -70,11 +70,11 @@ def required_moment(rotation, omega, alpha, segment: Segment, gh_h, gravity_m_s2
     w = np.asarray(omega, dtype=float)
     a = np.asarray(alpha, dtype=float)
     if A.ndim != 3 or A.shape[1:] != (3, 3) or w.shape != (A.shape[0], 3) or a.shape != w.shape:
-        raise MskError(f"expected rotation (F,3,3), omega and alpha (F,3); got {A.shape}, "
+        raise InputError(f"expected rotation (F,3,3), omega and alpha (F,3); got {A.shape}, "
                        f"{w.shape}, {a.shape}", field="kinematics")
     for name, arr in (("rotation", A), ("omega", w), ("alpha", a)):
         if not np.all(np.isfinite(arr)):
-            raise MskError("contains non-finite values", field=f"kinematics.{name}")
+            raise InputError("contains non-finite values", field=f"kinematics.{name}")
     i_gh = np.einsum("fij,jk,flk->fil", A, inertia_about_gh(segment, gh_h), A)
     r_cog = -np.einsum("fij,j->fi", A, np.asarray(gh_h, dtype=float))
     weight = segment.mass * gravity_vector(gravity_m_s2)

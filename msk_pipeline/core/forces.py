@@ -28,7 +28,7 @@ from msk_pipeline.core import hill as hill_model
 from msk_pipeline.core.dynamics import joint_reaction_force, required_moment
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.optimisation import OptimisationResult, static_optimisation
-from msk_pipeline.errors import MskError
+from msk_pipeline.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -147,20 +147,20 @@ def derived_parameters(model: ShoulderModel) -> pd.DataFrame:
 def _check(time_s, rotation, omega, alpha, lengths, arms, n):
     t = np.asarray(time_s, dtype=float)
     if t.ndim != 1 or t.size == 0:
-        raise MskError(f"expected a non-empty 1-D time grid, got shape {t.shape}", field="time_s")
+        raise InputError(f"expected a non-empty 1-D time grid, got shape {t.shape}", field="time_s")
     F = t.size
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-        raise MskError("the time grid must be finite and strictly increasing", field="time_s")
+        raise InputError("the time grid must be finite and strictly increasing", field="time_s")
     L = np.asarray(lengths, dtype=float)
     a = np.asarray(arms, dtype=float)
     for name, got, shape in (("lengths_m", L.shape, (F, n)), ("moment_arms", a.shape, (F, n, 3)),
                              ("rotation", np.shape(rotation), (F, 3, 3)),
                              ("omega", np.shape(omega), (F, 3)), ("alpha", np.shape(alpha), (F, 3))):
         if got != shape:
-            raise MskError(f"expected shape {shape}, got {got}", field=name)
+            raise InputError(f"expected shape {shape}, got {got}", field=name)
     if not np.all(np.isfinite(L)) or np.any(L <= 0):
         bad = np.argwhere(~np.isfinite(L) | (L <= 0))[0].tolist()
-        raise MskError(f"line lengths must be positive and finite; bad (frame, line) {bad}",
+        raise InputError(f"line lengths must be positive and finite; bad (frame, line) {bad}",
                        field="lengths_m")
     return t, L, a
 

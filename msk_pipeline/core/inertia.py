@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.core.model import Segment
-from msk_pipeline.errors import MskError
+from msk_pipeline.errors import InputError
 
 LAYER_NAMES = ("skin", "soft_tissue", "bone", "canal")
 
@@ -44,13 +44,13 @@ def _as_layer(value, name: str) -> Layer:
         vals = tuple(value)
         vals += (None,) * (4 - len(vals))
         if len(vals) != 4:
-            raise MskError("expected (a_m, b_m, l_m, density_kg_m3)", field=f"segment.{name}")
+            raise InputError("expected (a_m, b_m, l_m, density_kg_m3)", field=f"segment.{name}")
     a, b, l, rho = vals
     for key, v in (("a_m", a), ("b_m", b), ("l_m", l)):
         if v is None or not np.isfinite(v) or v <= 0:
-            raise MskError(f"{key} must be a positive finite number, got {v}", field=f"segment.{name}")
+            raise InputError(f"{key} must be a positive finite number, got {v}", field=f"segment.{name}")
     if rho is not None and (not np.isfinite(rho) or rho <= 0):
-        raise MskError(f"density_kg_m3 must be positive, got {rho}", field=f"segment.{name}")
+        raise InputError(f"density_kg_m3 must be positive, got {rho}", field=f"segment.{name}")
     return Layer(float(a), float(b), float(l), None if rho is None else float(rho))
 
 
@@ -88,11 +88,11 @@ def segment_from_layers(skin, soft_tissue, bone, canal) -> tuple[Segment, pd.Dat
     layers = [_as_layer(v, n) for v, n in zip((skin, soft_tissue, bone, canal), LAYER_NAMES)]
     for outer, inner, n_out, n_in in zip(layers, layers[1:], LAYER_NAMES, LAYER_NAMES[1:]):
         if inner.a_m > outer.a_m or inner.b_m > outer.b_m or inner.l_m > outer.l_m:
-            raise MskError(f"layer {n_in} (a, b, l) must fit inside layer {n_out}",
+            raise InputError(f"layer {n_in} (a, b, l) must fit inside layer {n_out}",
                            field=f"segment.{n_in}")
     for layer, name in zip(layers[:3], LAYER_NAMES[:3]):
         if layer.density_kg_m3 is None:
-            raise MskError("density_kg_m3 is required", field=f"segment.{name}")
+            raise InputError("density_kg_m3 is required", field=f"segment.{name}")
 
     rows = []
     for outer, inner, name in zip(layers[:3], layers[1:], LAYER_NAMES[:3]):

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from msk_pipeline.errors import InputError
+
 
 def euler_zxz_matrix(phi, theta, psi) -> np.ndarray:
     """Rotation matrix A = A1(phi) A2(theta) A3(psi) of Eq. 5.9, shape (..., 3, 3).
@@ -105,7 +107,7 @@ def elevation_axis(kind: str, plane_deg: float | None = None) -> np.ndarray:
     elif kind == "extension":
         plane_deg = -90.0
     elif plane_deg is None:
-        raise ValueError("elevation needs plane_deg")
+        raise InputError("elevation needs plane_deg", field="plane_deg")
     g = np.radians(plane_deg)
     return np.array([np.sin(g), 0.0, np.cos(g)])
 

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from msk_pipeline.errors import MskError
+from msk_pipeline.errors import InputError
 
 #: Stress scale of the cost (Pa): stresses enter the cost in MPa.
 SIGMA_0_PA = 1.0e6
@@ -83,7 +83,7 @@ class OptimisationResult:
 def _validate(arms, required, capacity, pcsa, known, cost_exponent, enforce, axis, reserve_weight):
     arms = np.asarray(arms, dtype=float)
     if arms.ndim != 3 or arms.shape[2] != 3:
-        raise MskError(f"expected shape (F, n, 3), got {arms.shape}", field="moment_arms")
+        raise InputError(f"expected shape (F, n, 3), got {arms.shape}", field="moment_arms")
     F, n, _ = arms.shape
     required = np.asarray(required, dtype=float)
     capacity = np.asarray(capacity, dtype=float)
@@ -92,37 +92,37 @@ def _validate(arms, required, capacity, pcsa, known, cost_exponent, enforce, axi
     for name, arr, shape in (("required_moment", required, (F, 3)), ("capacity", capacity, (F, n)),
                              ("pcsa", pcsa, (n,)), ("known_forces", known, (F, n))):
         if arr.shape != shape:
-            raise MskError(f"expected shape {shape}, got {arr.shape}", field=name)
+            raise InputError(f"expected shape {shape}, got {arr.shape}", field=name)
     for name, arr in (("moment_arms", arms), ("required_moment", required), ("capacity", capacity),
                       ("pcsa", pcsa), ("known_forces", known)):
         if not np.all(np.isfinite(arr)):
             bad = np.argwhere(~np.isfinite(arr))[0].tolist()
-            raise MskError(f"non-finite value at index {bad}", field=name)
+            raise InputError(f"non-finite value at index {bad}", field=name)
     if np.any(pcsa <= 0):
-        raise MskError("every line needs a positive PCSA", field="pcsa")
+        raise InputError("every line needs a positive PCSA", field="pcsa")
     if np.any(capacity < 0):
         bad = np.argwhere(capacity < 0)[0].tolist()
-        raise MskError(f"negative capacity at (frame, line) {bad}", field="capacity")
+        raise InputError(f"negative capacity at (frame, line) {bad}", field="capacity")
     p = float(cost_exponent)
     if not np.isfinite(p) or p < 1:
-        raise MskError(f"expected a number >= 1, got {cost_exponent}", field="cost_exponent")
+        raise InputError(f"expected a number >= 1, got {cost_exponent}", field="cost_exponent")
     if not (np.isfinite(reserve_weight) and reserve_weight > 0):
-        raise MskError(f"expected a positive number, got {reserve_weight}", field="reserve_weight")
+        raise InputError(f"expected a positive number, got {reserve_weight}", field="reserve_weight")
     if enforce == "all":
         dirs = np.broadcast_to(np.eye(3), (F, 3, 3))
     elif enforce == "movement_axis":
         if axis is None:
-            raise MskError("enforce='movement_axis' needs an axis", field="axis")
+            raise InputError("enforce='movement_axis' needs an axis", field="axis")
         ax = np.asarray(axis, dtype=float)
         if ax.shape not in ((3,), (F, 3)):
-            raise MskError(f"expected shape (3,) or ({F}, 3)", field="axis")
+            raise InputError(f"expected shape (3,) or ({F}, 3)", field="axis")
         ax = np.broadcast_to(ax, (F, 3))
         norm = np.linalg.norm(ax, axis=1)
         if not np.all(np.isfinite(norm)) or np.any(norm < 1e-12):
-            raise MskError("the movement axis must be a finite non-zero vector", field="axis")
+            raise InputError("the movement axis must be a finite non-zero vector", field="axis")
         dirs = (ax / norm[:, None])[:, None, :]
     else:
-        raise MskError(f"expected 'all' or 'movement_axis', got {enforce!r}", field="enforce")
+        raise InputError(f"expected 'all' or 'movement_axis', got {enforce!r}", field="enforce")
     return arms, required, capacity, pcsa, known, p, np.ascontiguousarray(dirs)
 
 
