@@ -13,14 +13,16 @@ from msk_pipeline.core.geodesic import (cylinder_implicit, ellipsoid_implicit, e
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.model import A_REST
 from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm
-from msk_pipeline.core.obstacle_set import (FLAG_AMBIGUOUS, FLAG_INACTIVE, FLAG_INSIDE_OBSTACLE, FLAG_NOT_CONVERGED,
-                                            FLAG_WRONG_SIDE, SOFT_TISSUE_MARGIN_M, Obstacles,
-                                            default_obstacles, obstacle_set_paths, tsm_deltoid_lengths,
-                                            tsm_geometry_from_tables, wrap_cylinder, wrap_ellipsoid,
-                                            wrap_sphere)
+from msk_pipeline.core.flags import PathFlag
+from msk_pipeline.core.obstacle_set import SOFT_TISSUE_MARGIN_M, Obstacles, default_obstacles
 from msk_pipeline.core.paths import compute_paths
+from msk_pipeline.core.paths.obstacle_set import obstacle_set_paths
+from msk_pipeline.core.wrap.cylinder import wrap_cylinder
+from msk_pipeline.core.wrap.ellipsoid import wrap_ellipsoid
+from msk_pipeline.core.wrap.sphere import wrap_sphere
 from msk_pipeline.core.testing import two_line_model
 from msk_pipeline.errors import MskError
+from msk_pipeline.validation.tsm import read_tsm_geometry, tsm_deltoid_lengths
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 TSM = SHARED / "reference" / "tsm_deltoid_geometry"
@@ -60,10 +62,10 @@ def test_sphere_inactive_when_chord_misses():
     p = np.array([2.0, 1.5, 0.0])
     s = np.array([-2.0, 1.5, 0.0])           # chord at distance 1.5 from the centre
     w = wrap_sphere(p, s, 1.0)
-    assert not w.active and w.flags & FLAG_INACTIVE
+    assert not w.active and w.flags & PathFlag.LIFT_OFF
     assert w.length == pytest.approx(4.0)
     w_in = wrap_sphere(np.array([0.5, 0, 0]), s, 1.0)
-    assert w_in.flags & FLAG_INSIDE_OBSTACLE
+    assert w_in.flags & PathFlag.INSIDE_OBSTACLE
 
 
 def test_sphere_is_shortest_against_surface_graph():
@@ -118,7 +120,7 @@ def test_cylinder_fixed_sense_wrong_side_is_straight():
     other = wrap_cylinder(p, s, 1.0, 1)
     assert auto.active and same.active
     assert same.length == pytest.approx(auto.length)
-    assert not other.active and other.flags & FLAG_WRONG_SIDE
+    assert not other.active and other.flags & PathFlag.WRONG_SIDE
     assert other.length == pytest.approx(4.0)
 
 
@@ -130,7 +132,7 @@ def test_ellipsoid_with_equal_axes_is_the_sphere():
     ws = wrap_sphere(p, s, 1.0)
     we = wrap_ellipsoid(p, s, np.ones(3), nodes=25)
     assert np.array_equal(ws.active, we.active)
-    assert not np.any(we.flags & FLAG_NOT_CONVERGED)
+    assert not np.any(we.flags & PathFlag.NOT_CONVERGED)
     ang = ws.arc                              # unit radius: arc length = angle
     bound = ang * (ang / 24) ** 2 / 24 * 1.05 + 1e-12   # chord error of 24 equal segments
     err = ws.length - we.length
@@ -143,7 +145,7 @@ def test_ellipsoid_against_constrained_polyline_and_tangency():
     p = np.array([0.3, 2.6, 0.2])
     s = np.array([0.2, -2.4, 0.5])
     w = wrap_ellipsoid(p, s, a, nodes=33)
-    assert w.active and not w.flags & FLAG_NOT_CONVERGED
+    assert w.active and not w.flags & PathFlag.NOT_CONVERGED
     g, dg = ellipsoid_implicit(a)
     assert abs(g(w.q)) < 1e-12 and abs(g(w.t)) < 1e-12
     n = dg(w.q)
@@ -164,7 +166,7 @@ def test_default_obstacle_is_head_plus_margin(thesis_model):
     assert obs.radius[0] == pytest.approx(head + SOFT_TISSUE_MARGIN_M)
     assert np.allclose(obs.centre_h[0], model.gh_h)
     r = obstacle_set_paths(model, A_REST[None])
-    assert not np.any(r.flags & FLAG_INSIDE_OBSTACLE)     # every attachment outside the sphere
+    assert not np.any(r.flags & PathFlag.INSIDE_OBSTACLE)     # every attachment outside the sphere
     via = compute_paths(model, A_REST[None], path_model="obstacle_set", arc_points=8)
     assert np.array_equal(via.lengths, r.lengths)
 
@@ -208,17 +210,17 @@ def cylinder_obstacles(model):
     return Obstacles.build(shapes, which)
 
 
-def check_continuity(model, movement, obs):
+def check_continuity(model, movement, obs, nodes=25):
     kin = movement_kinematics(movement, step_deg=0.1)
-    r = obstacle_set_paths(model, kin.rotation, obstacles=obs)
+    r = obstacle_set_paths(model, kin.rotation, obstacles=obs, nodes=nodes)
     # the length is 1-Lipschitz in the origin, which moves |O| d_theta (GH at the global origin)
     bound = np.linalg.norm(model.origin_g, axis=1) * np.radians(0.1) * (1 + 1e-9) + 1e-12
-    amb = (r.flags & FLAG_AMBIGUOUS).astype(bool)
+    amb = (r.flags & PathFlag.AMBIGUOUS).astype(bool)
     clear = ~(amb[1:] | amb[:-1])             # competing geodesics (ellipsoid): known limitation
     assert clear.mean() > 0.5
     assert np.all((np.abs(np.diff(r.lengths, axis=0)) <= bound)[clear])
-    assert not np.any(r.flags & (FLAG_NOT_CONVERGED | FLAG_INSIDE_OBSTACLE))
-    assert (~(r.flags & FLAG_INACTIVE).astype(bool)).any()   # some lines do wrap
+    assert not np.any(r.flags & (PathFlag.NOT_CONVERGED | PathFlag.INSIDE_OBSTACLE))
+    assert (~(r.flags & PathFlag.LIFT_OFF).astype(bool)).any()   # some lines do wrap
 
 
 @pytest.mark.parametrize("movement", ["abduction", "flexion"])
@@ -229,13 +231,13 @@ def test_length_continuous_at_tenth_degree_steps(movement, thesis_model):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="known limitation: over the pole of an ellipsoid centred at the "
-                   "GH centre the Newton start can pick a longer competing geodesic (jumps < 0.5 mm)")
 @pytest.mark.parametrize("movement", ["abduction", "flexion"])
 def test_ellipsoid_length_continuous_at_tenth_degree_steps(movement, thesis_model):
     # two lines pass over the pole of an ellipsoid centred near the GH centre: nearly opposite
-    # attachments, where several geodesics compete (multi-start keeps the shortest)
-    check_continuity(thesis_model, movement, mixed_obstacles(thesis_model))
+    # attachments, where several geodesics compete (multi-start keeps the shortest).  13 nodes
+    # instead of 25 (about 3 s instead of about 50 s for flexion): the continuity at 0.1 deg steps
+    # is a property of the multi-start rule, not of the discretisation
+    check_continuity(thesis_model, movement, mixed_obstacles(thesis_model), nodes=13)
 
 
 def check_virtual_work(model, kin, obs, step, tol=1e-6):
@@ -248,7 +250,7 @@ def check_virtual_work(model, kin, obs, step, tol=1e-6):
     # where the contact changes within +-step the path is not smooth; skip those frames
     up = obstacle_set_paths(model, kin.at_angles(kin.angles_deg + step), obstacles=obs).flags
     down = obstacle_set_paths(model, kin.at_angles(kin.angles_deg - step), obstacles=obs).flags
-    smooth = ((up & FLAG_INACTIVE) == (down & FLAG_INACTIVE)) & ~((up | down) & FLAG_AMBIGUOUS).astype(bool)
+    smooth = ((up & PathFlag.LIFT_OFF) == (down & PathFlag.LIFT_OFF)) & ~((up | down) & PathFlag.AMBIGUOUS).astype(bool)
     assert smooth.mean() > 0.8
     assert np.max(np.abs(fd - geo)[smooth]) < tol
 
@@ -289,8 +291,7 @@ needs_shared = pytest.mark.skipif(not (TSM.is_dir() and OSIM.is_dir()),
 @pytest.mark.shared
 @pytest.mark.parametrize("movement", ["abduction", "flexion"])
 def test_tsm_lengths_match_opensim(movement):
-    geom = tsm_geometry_from_tables(pd.read_csv(TSM / "tsm_deltoid_path_points.csv"),
-                                    pd.read_csv(TSM / "tsm_frames_and_wrap.csv"))
+    geom = read_tsm_geometry(TSM)
     kin = pd.read_csv(OSIM / "kinematics.csv")
     kin = kin[(kin["model"] == "TSM_Seth2019_subject") & (kin["movement"] == movement)]
     q = kin.pivot(index="angle_deg", columns="coordinate", values="value_deg")
@@ -299,7 +300,7 @@ def test_tsm_lengths_match_opensim(movement):
     ref = pd.read_csv(OSIM / "TSM_Seth2019_subject.csv")
     ref = ref[ref["movement"] == movement].pivot(index="angle_deg", columns="muscle", values="length_m")
     ref = ref[list(geom.names)].to_numpy()
-    assert not np.any(w.flags & FLAG_NOT_CONVERGED)
+    assert not np.any(w.flags & PathFlag.NOT_CONVERGED)
     assert w.active.any()
     rel = (wrapped - wrapped[0]) - (ref - ref[0])        # the clavicle origin-via segment is constant
     scap = np.array(geom.origin_body) == "scapula"

@@ -6,7 +6,7 @@ import pytest
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm, polynomial_moment_arm
 from msk_pipeline.core.paths import compute_paths
-from msk_pipeline.core.torus import FLAG_INSIDE
+from msk_pipeline.core.flags import PathFlag
 
 
 @pytest.mark.parametrize("path_model", ["straight", "via_point", "torus"])
@@ -37,11 +37,11 @@ def test_virtual_work_without_bulging(thesis_model, path_model, kind):
     r = compute_paths(thesis_model, k.rotation, **opts)
     fd = perturbation_moment_arm(lambda rot: compute_paths(thesis_model, rot, **opts).lengths, k, step_deg=1e-4)
     geom = geometric_moment_arm(r.arms, k.axis)
-    regular = (r.flags & FLAG_INSIDE) == 0
+    regular = (r.flags & PathFlag.INSIDE_SPHERE) == 0
     # the shortest-path branch switches where an attachment crosses the torus plane (a kink)
     up = compute_paths(thesis_model, k.at_angles(k.angles_deg + 0.5), **opts)
     down = compute_paths(thesis_model, k.at_angles(k.angles_deg - 0.5), **opts)
-    smooth = regular & ((up.flags | down.flags) & FLAG_INSIDE == 0)
+    smooth = regular & ((up.flags | down.flags) & PathFlag.INSIDE_SPHERE == 0)
     kink = np.abs(geometric_moment_arm(up.arms, k.axis) + geometric_moment_arm(down.arms, k.axis) - 2 * geom)
     smooth &= kink < 1e-3
     assert smooth.mean() > 0.5
@@ -128,6 +128,6 @@ def test_current_radius_keeps_attachments_outside_their_sphere(thesis_model):
     for kind in ("abduction", "flexion", "extension"):
         k = movement_kinematics(kind, stop_deg=90 if kind != "extension" else 45, step_deg=1)
         r = compute_paths(thesis_model, k.rotation, torus_radius="current")
-        assert not (r.flags & FLAG_INSIDE).any()
+        assert not (r.flags & PathFlag.INSIDE_SPHERE).any()
         rest = compute_paths(thesis_model, k.rotation, torus_radius="rest")
-        assert (rest.flags & FLAG_INSIDE).any()       # the rest radius does dive inside
+        assert (rest.flags & PathFlag.INSIDE_SPHERE).any()       # the rest radius does dive inside

@@ -12,7 +12,7 @@ to 1 km.  Invariants checked (each follows from geometry, not from the code):
   centre, plus at most half a great circle);
 * where regular, the segment P -> Q is tangent to the circle at Q (Q on the
   circle, (Q - O_s) . (P - Q) = 0) and the returned direction is (P - Q)/|P - Q|;
-* the flags say what the input is: FLAG_INSIDE iff |P - O_s| < R, FLAG_ON_AXIS
+* the flags say what the input is: PathFlag.INSIDE_SPHERE iff |P - O_s| < R, PathFlag.ON_AXIS
   iff P is on the torus axis;
 * symmetries: mirror in the torus plane, rotation about the torus axis and
   uniform scaling leave the length unchanged (scaled);
@@ -32,7 +32,8 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, assume, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from msk_pipeline.core.torus import FLAG_INSIDE, FLAG_ON_AXIS, arc_length_law_of_cosines, wrap_side  # noqa: E402
+from msk_pipeline.core.flags import PathFlag  # noqa: E402
+from msk_pipeline.core.wrap.torus import arc_length_law_of_cosines, wrap_side  # noqa: E402
 
 SETTINGS = settings(max_examples=300, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -110,7 +111,7 @@ def test_wrap_outputs_are_finite_and_bounded(case):
     scale = max(np.linalg.norm(p), R)
     # never shorter than the straight distance to the torus centre C (the torus-frame origin)
     assert length >= np.linalg.norm(p) - 1e-9 * scale
-    if not side.flags & FLAG_ON_AXIS:
+    if not side.flags & PathFlag.ON_AXIS:
         # a tangent no longer than |P - O_s|, then at most half a great circle
         assert length <= dist_sphere + math.pi * R + 1e-9 * scale
     assert float(side.straight) >= 0.0 and float(side.arc) >= 0.0
@@ -126,14 +127,14 @@ def test_flags_name_the_degenerate_cases(case):
     d, o_s, dist_sphere = _geometry(p, R)
     flags = int(side.flags)
     if kind in ("on_axis", "at_centre"):
-        assert flags & FLAG_ON_AXIS
+        assert flags & PathFlag.ON_AXIS
     if d > 1e-9 * R:
-        assert not flags & FLAG_ON_AXIS
-    if not flags & FLAG_ON_AXIS:
+        assert not flags & PathFlag.ON_AXIS
+    if not flags & PathFlag.ON_AXIS:
         if dist_sphere < R * (1 - 1e-9):
-            assert flags & FLAG_INSIDE, "attachment inside the sphere but not flagged"
+            assert flags & PathFlag.INSIDE_SPHERE, "attachment inside the sphere but not flagged"
         if dist_sphere > R * (1 + 1e-9):
-            assert not flags & FLAG_INSIDE, "attachment outside the sphere but flagged inside"
+            assert not flags & PathFlag.INSIDE_SPHERE, "attachment outside the sphere but flagged inside"
     if kind == "at_centre":
         assert float(side.length) == 0.0
 
@@ -295,7 +296,7 @@ def test_inside_the_sphere_the_band_runs_on_a_circle_through_the_attachment(case
     """Degenerate case (flagged): no straight part; the arc starts at P itself and ends at C."""
     p, R, _ = case
     side = wrap_side(p, np.array(R))
-    assert int(side.flags) == FLAG_INSIDE
+    assert int(side.flags) == PathFlag.INSIDE_SPHERE
     assert float(side.straight) == 0.0
     scale = max(np.linalg.norm(p), R)
     pts = side.arc_points(7)

@@ -4,7 +4,8 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from msk_pipeline.core.torus import FLAG_INSIDE, arc_length_law_of_cosines, wrap_side
+from msk_pipeline.core.flags import PathFlag
+from msk_pipeline.core.wrap.torus import arc_length_law_of_cosines, wrap_side
 
 R = 0.04
 
@@ -106,6 +107,6 @@ def test_attachment_inside_the_sphere_is_flagged_and_continuous():
     d = np.linspace(0.0, 0.12, 4001)           # enters and leaves the sphere
     p = np.stack([d, np.zeros_like(d), np.full_like(d, z)], axis=1)
     s = wrap_side(p, np.full(len(d), R))
-    assert (s.flags & FLAG_INSIDE).any() and not (s.flags & FLAG_INSIDE).all()
+    assert (s.flags & PathFlag.INSIDE_SPHERE).any() and not (s.flags & PathFlag.INSIDE_SPHERE).all()
     assert np.all(np.isfinite(s.length))
     assert np.abs(np.diff(s.length)).max() < 2 * (d[1] - d[0])

@@ -2,15 +2,31 @@
 
 from __future__ import annotations
 
+import difflib
 import re
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import AfterValidator, Field, field_validator, model_validator
 
 from msk_pipeline.config.base import Model, Vec3
 from msk_pipeline.config.sensitivity import SensitivityConfig
+from msk_pipeline.core.paths import path_model_names
 
-PathModel = Literal["torus", "via_point", "straight", "obstacle_set"]
+
+def _registered_path_model(name: str) -> str:
+    """A name of :data:`msk_pipeline.core.paths.PATH_MODELS`, read when the config is validated."""
+    names = path_model_names()
+    if name in names:
+        return name
+    quoted = [repr(n) for n in names]
+    close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    listed = " or ".join([", ".join(quoted[:-1]), quoted[-1]]) if len(quoted) > 1 else quoted[0]
+    raise ValueError(f"Input should be {listed}{hint}")
+
+
+#: a registered path model (msk_pipeline.core.paths)
+PathModel = Annotated[str, AfterValidator(_registered_path_model)]
 
 
 class MovementConfig(Model):

@@ -1,0 +1,131 @@
+"""The ``torus`` path model: the torus-obstacle method (Eq. 7.11, Section 7.1).
+
+Optional bulging (Eqs. 7.13-7.17) and bone-ellipse correction (Case A,
+Section 7.2); the torus radius follows the pose by one of the rules of
+:func:`radius_rule`.  The force acts at the origin-side tangent point, towards
+the origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from msk_pipeline.core.bulging import bone_correction, bulged_centres, part_midpoints
+from msk_pipeline.core.flags import PathFlag
+from msk_pipeline.core.model import ShoulderModel
+from msk_pipeline.core.paths.base import PathResult, attachments_h, humerus_result
+from msk_pipeline.core.wrap.torus import WrapSide, wrap_side
+from msk_pipeline.errors import InputError
+
+
+def _torus_sides(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.ndarray,
+                 radius: np.ndarray):
+    """Both sides of every torus path in one vectorised call; (origin side, insertion side, lengths)."""
+    rel = np.stack(np.broadcast_arrays(origin_h - centres, insertion_h - centres))
+    both = wrap_side(rel, np.broadcast_to(radius, rel.shape[:-1]))
+    sides = [WrapSide(**{f.name: getattr(both, f.name)[i] for f in fields(WrapSide)}) for i in (0, 1)]
+    return sides[0], sides[1], both.straight.sum(axis=0) + both.arc.sum(axis=0)
+
+
+def _torus_lengths(origin_h, insertion_h, centres, radius) -> np.ndarray:
+    return _torus_sides(origin_h, insertion_h, centres, radius)[2]
+
+
+TORUS_RADIUS_RULES = ("smooth", "current", "rest")
+
+
+def radius_rule(height, rest_height, rule: str = "smooth") -> np.ndarray:
+    """Torus radius as a function of the origin's height ``h`` over the torus plane.
+
+    ``rest_height`` is ``h0``, the height at rest (Step II of Section 7.2 gives
+    ``R = |h0|`` there).  Rules (docs/interpretation.md, "Torus radius through
+    the torus-plane crossing"):
+
+    * ``smooth`` (default): ``R = 2 |h0| h^2 / (h0^2 + h^2)``, equal to Step II
+      at rest in value and slope, never above ``|h|`` (no origin inside its
+      wrapping sphere) and flat at ``h = 0``, so that length and moment arm
+      stay continuous when the origin crosses the torus plane;
+    * ``current``: ``R = |h|``, Step II at every pose (kinks the length at the
+      crossing);
+    * ``rest``: ``R = |h0|`` at every pose.
+
+    >>> import numpy as np
+    >>> radius_rule(np.array([0.02, 0.0, -0.01]), 0.02).round(6).tolist()
+    [0.02, 0.0, 0.008]
+    """
+    h = np.asarray(height, dtype=float)
+    h0 = np.abs(np.asarray(rest_height, dtype=float))
+    if rule == "smooth":
+        den = h0 * h0 + h * h
+        return np.divide(2.0 * h0 * h * h, den, out=np.zeros(np.broadcast(h, h0).shape), where=den > 0)
+    if rule == "current":
+        return np.abs(h) + 0.0 * h0
+    if rule == "rest":
+        return np.broadcast_to(h0, np.broadcast(h, h0).shape).copy()
+    raise InputError(f"torus_radius must be one of {TORUS_RADIUS_RULES}, not {rule!r}")
+
+
+def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth") -> np.ndarray:
+    """Torus radius (F, n) of every line at the poses of ``origin_h`` (F, n, 3), humerus frame.
+
+    The rule acts on the origin's height over the torus plane; the result is
+    scaled by the model's radius over Step II at rest (1 unless a radius was
+    given explicitly), so an explicit radius keeps its effect.
+    """
+    if rule == "rest":
+        return np.broadcast_to(model.torus_radius, origin_h.shape[:2])
+    rest_h = model.origin_rest_h[:, 2] - model.torus_h[:, 2]
+    rest_dz = np.abs(rest_h)
+    scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=rest_dz > 0)
+    return radius_rule(origin_h[..., 2] - model.torus_h[:, 2], rest_h, rule) * scale
+
+
+@dataclass(frozen=True)
+class TorusOptions:
+    bulging: bool = True
+    bone_correction_on: bool = True
+    torus_radius: str = "smooth"     # a rule of radius_rule
+
+
+class TorusPaths:
+    """The torus-obstacle method; options :class:`TorusOptions`."""
+
+    name = "torus"
+    options = TorusOptions
+
+    def compute(self, model: ShoulderModel, rotation: np.ndarray, *, with_points: bool, arc_points: int,
+                options: TorusOptions) -> PathResult:
+        origin_h, insertion_h = attachments_h(model, rotation)
+        n_frames, n = origin_h.shape[:2]
+        flags = np.zeros((n_frames, n), dtype=np.int64)
+        k_bulge = np.ones((n_frames, n))
+        centres = np.broadcast_to(model.torus_h, origin_h.shape)
+        radius = pose_radius(model, origin_h, options.torus_radius)
+        if options.bulging:
+            l_all = _torus_lengths(np.concatenate([model.origin_rest_h[None], origin_h]), model.insertion_h, model.torus_h,
+                                   np.concatenate([model.torus_radius[None], radius]))   # L_orig, then L
+            k_bulge = l_all[0] / l_all[1:]
+            n_parts = len(model.part_ids)
+            centres = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts)
+            if options.bone_correction_on:
+                mids = part_midpoints(model.torus_h, model.part_index, n_parts)
+                centres, moved = bone_correction(centres, model.part_index, mids, model.bone_ellipse)
+                flags |= moved * PathFlag.BONE_SHIFT
+        side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, centres, radius)
+        flags |= side_o.flags | side_i.flags
+        points_h = None
+        if with_points:
+            arc_o = side_o.arc_points(arc_points) + centres[:, :, None, :]
+            arc_i = side_i.arc_points(arc_points)[:, :, ::-1] + centres[:, :, None, :]
+            points_h = np.concatenate([origin_h[:, :, None], arc_o, arc_i[:, :, 1:],
+                                       insertion_h[:, :, None]], axis=2)
+        return humerus_result(self.name, model, rotation, lengths=lengths, point_h=side_o.tangent_point + centres,
+                              dir_h=side_o.direction, points_h=points_h, tori_h=np.array(centres),
+                              k_bulge=k_bulge, flags=flags)
+
+
+def torus_rest_lengths(model: ShoulderModel) -> np.ndarray:
+    """Torus lengths (n,) at rest with the rest radius (L_orig of Step III, Section 7.2)."""
+    return _torus_lengths(model.origin_rest_h, model.insertion_h, model.torus_h, model.torus_radius)

@@ -1,0 +1,132 @@
+"""The torus-obstacle wrapping of one side of a line (thesis Section 7.1, Steps I-V).
+
+For an attachment ``P`` given in the torus frame (origin at the torus centre
+``C``, axes parallel to the bone frame, torus in the local X-Y plane) and a
+torus of radius ``R`` (major radius = minor radius), the path from ``P`` to
+``C`` is a straight segment tangent to the sphere of radius ``R`` centred on
+the tube's centre circle in the direction of ``P`` (Step I), then an arc of
+that sphere's great circle through ``C`` (Steps II-IV).  Everything is
+vectorised over any leading shape.
+
+Decisions on the damaged equations (docs/interpretation.md):
+
+* Eq. 7.7 offers two tangent points; the one taken is the one whose
+  tangent-plus-arc path is shortest, which is the shortest path from ``P`` to
+  ``C`` that does not enter the circle.  It coincides with the case split by
+  the sign of ``P_cY`` and stays continuous when ``P`` crosses the torus plane.
+* Eq. 7.9: the arc is ``R * acos(1 - c^2 / (2 R^2))`` for the chord ``c``;
+  here the arc angle comes from ``atan2`` of the tangent point, which is the
+  same for arcs up to pi and stays accurate near 0 and pi.
+* Eq. 7.10: ``Q_s = [Q_cX (-u_X), Q_cX (-u_Y), Q_cY]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from msk_pipeline.core.flags import PathFlag
+
+
+@dataclass(frozen=True)
+class WrapSide:
+    """One side of a wrapped line, arrays of the leading shape ``S``."""
+
+    straight: np.ndarray   # S, length of the straight segment P -> Q [m]
+    arc: np.ndarray        # S, length of the arc Q -> C [m]
+    tangent_point: np.ndarray  # S + (3,), Q in the torus frame
+    direction: np.ndarray  # S + (3,), unit vector at Q pointing back along the path to P
+    arc_start: np.ndarray  # S, angle of Q in the circle plane [rad]
+    arc_sweep: np.ndarray  # S, signed angle swept from Q to C [rad]
+    sphere_center: np.ndarray  # S + (3,), O_s in the torus frame
+    e1: np.ndarray         # S + (3,), circle-plane axis (towards C from O_s)
+    flags: np.ndarray      # S, int (PathFlag.INSIDE_SPHERE, PathFlag.ON_AXIS)
+
+    @property
+    def length(self) -> np.ndarray:
+        return self.straight + self.arc
+
+    def arc_points(self, n: int) -> np.ndarray:
+        """Points of the arc from Q to C, shape S + (n, 3), in the torus frame."""
+        t = np.linspace(0.0, 1.0, n)
+        ang = self.arc_start[..., None] + self.arc_sweep[..., None] * t       # S + (n,)
+        r = np.linalg.norm(self.tangent_point - self.sphere_center, axis=-1)[..., None, None]
+        e2 = np.array([0.0, 0.0, 1.0])
+        return (self.sphere_center[..., None, :]
+                + r * (np.cos(ang)[..., None] * self.e1[..., None, :] + np.sin(ang)[..., None] * e2))
+
+
+def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
+    """Wrap from attachment ``p_t`` (S + (3,), torus frame) to the torus centre.
+
+    >>> import numpy as np
+    >>> side = wrap_side(np.array([0.0, 0.0, 0.0]) + [0.05, 0.0, 0.05], np.array(0.05))
+    >>> round(float(side.length), 6) == round(np.pi * 0.05 / 2, 6)   # P on the sphere's top
+    True
+    """
+    p_t = np.asarray(p_t, dtype=float)
+    R = np.broadcast_to(np.asarray(radius, dtype=float), p_t.shape[:-1])
+    d = np.hypot(p_t[..., 0], p_t[..., 1])
+    on_axis = d <= 1e-12 * np.maximum(R, 1e-300)
+    safe_d = np.where(on_axis, 1.0, d)
+    ux = np.where(on_axis, 1.0, p_t[..., 0] / safe_d)
+    uy = np.where(on_axis, 0.0, p_t[..., 1] / safe_d)
+    # Step II: circle coordinates, centre O_s at the origin, C at (R, 0)
+    px = R - d
+    py = p_t[..., 2]
+    r2 = px * px + py * py
+    inside = r2 < R * R * (1.0 - 1e-12)
+    s = np.sqrt(np.maximum(r2 - R * R, 0.0))
+    safe_r2 = np.where(r2 > 0, r2, 1.0)
+    # Step III: the tangent point (Eq. 7.7 without the lost brackets).  Of the two tangents the
+    # one on P's side of the torus plane gives the shortest path to C (C lies on the plane's
+    # trace, so the two wraps are mirror images): sign = -sign(P_cY), as Eq. 7.7's case split.
+    sign = np.where(py < 0, 1.0, -1.0)
+    qx = (px * R * R - sign * R * py * s) / safe_r2
+    qy = (py * R * R + sign * R * px * s) / safe_r2
+    theta_q = np.arctan2(qy, qx)
+    # Step IV: the arc from Q to C (at angle 0) over P's side, |sweep| <= pi
+    sweep = -theta_q
+    straight = s
+    if inside.any():
+        # Degenerate: P inside the sphere.  The wrapping circle is shrunk to the circle through
+        # C, centred on the same ray, that passes through P: radius R' = (d^2 + z^2) / (2 d) < R,
+        # so the band lies on it from P to C (no straight part).  Continuous with the regular
+        # case at |P_c| = R; flagged (docs/interpretation.md).
+        R = np.where(inside, (d * d + py * py) / (2.0 * safe_d), R)
+        px_in = R - d                      # circle coordinates of P about the shrunk centre
+        th_in = np.arctan2(py, px_in)
+        qx = np.where(inside, px_in, qx)
+        qy = np.where(inside, py, qy)
+        theta_q = np.where(inside, th_in, theta_q)
+        sweep = -theta_q
+        straight = np.where(inside, 0.0, s)
+    arc = R * np.abs(sweep)
+    # Step V: back to the torus frame; e1 = -u points from O_s towards C, e2 = Z
+    e1 = np.stack([-ux, -uy, np.zeros_like(d)], axis=-1)
+    centre = -R[..., None] * e1
+    q_t = centre + qx[..., None] * e1
+    q_t[..., 2] += qy
+    # direction at Q back towards P: the circle tangent against the sense of travel; for a
+    # tangent segment this is (P - Q)/|P - Q|, and it stays defined when the segment vanishes
+    travel = np.where(sweep < 0, -1.0, 1.0)
+    direction = (travel * np.sin(theta_q))[..., None] * e1
+    direction[..., 2] -= travel * np.cos(theta_q)
+    flat = R <= 0.0
+    flat &= np.linalg.norm(p_t, axis=-1) > 0.0
+    if flat.any():
+        # a radius of zero (the origin in the torus plane under the smooth radius rule): the wrap is
+        # the straight segment to C, whose direction back to P is P's own
+        norm = np.linalg.norm(p_t, axis=-1, keepdims=True)
+        direction = np.where(flat[..., None], p_t / np.where(norm > 0, norm, 1.0), direction)
+    flags = inside.astype(np.int64) * PathFlag.INSIDE_SPHERE + on_axis.astype(np.int64) * PathFlag.ON_AXIS
+    return WrapSide(straight=straight, arc=arc, tangent_point=q_t, direction=direction,
+                    arc_start=theta_q, arc_sweep=sweep, sphere_center=centre, e1=e1, flags=flags)
+
+
+def arc_length_law_of_cosines(q_t: np.ndarray, c_t: np.ndarray, radius) -> np.ndarray:
+    """Arc length from the chord (Eq. 7.9 as restored): ``R acos(1 - c^2 / (2 R^2))``."""
+    c2 = np.sum((np.asarray(q_t) - np.asarray(c_t)) ** 2, axis=-1)
+    R = np.asarray(radius, dtype=float)
+    return R * np.arccos(np.clip(1.0 - c2 / (2.0 * R * R), -1.0, 1.0))
