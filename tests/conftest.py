@@ -21,7 +21,7 @@ def shared_or_skip(*parts: str) -> Path:
 @pytest.fixture(scope="session")
 def thesis_model():
     from msk_pipeline.config import load_subject
-    from msk_pipeline.stages.model_build import model_from_tables
+    from msk_pipeline.model.build import model_from_tables
 
     return model_from_tables(load_subject(CONFIGS / "subjects" / "thesis_deltoid.yaml"))
 
@@ -29,6 +29,6 @@ def thesis_model():
 @pytest.fixture(scope="session")
 def literal_model():
     from msk_pipeline.config import load_subject
-    from msk_pipeline.stages.model_build import model_from_tables
+    from msk_pipeline.model.build import model_from_tables
 
     return model_from_tables(load_subject(CONFIGS / "subjects" / "thesis_deltoid_literal.yaml"))

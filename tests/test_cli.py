@@ -272,14 +272,20 @@ def test_wait_lets_the_second_run_go_once_the_first_is_done(tmp_path):
 
 
 def test_two_concurrent_processes_one_wins(tmp_path):
-    """Two real `msk simulate` at once into one folder: one writes, the other gets the lock message
-    (or, if the first was already done, both succeed); never a traceback, never a mixed folder."""
-    cfg = write_run(tmp_path, movement={"kind": "abduction", "start_deg": 0, "stop_deg": 90, "step_deg": 0.5})
+    """Two real `msk simulate` started together into one folder: one writes, the other is refused
+    with the lock message; never a traceback, never a mixed folder.
+
+    The movement (1801 frames, about 2 s of simulation) outlasts the difference in start-up of
+    two processes launched together, so the second reaches the folder lock while the first holds
+    it; without the lock both would run and both exit 0, which fails here.
+    """
+    cfg = write_run(tmp_path, movement={"kind": "abduction", "start_deg": 0, "stop_deg": 90, "step_deg": 0.05})
     procs = [subprocess.Popen([str(MSK), "-q", "simulate", str(cfg)], stderr=subprocess.PIPE, text=True)
              for _ in range(2)]
     outs = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
-    codes = sorted(c for c, _ in outs)
-    assert codes in ([0, 0], [0, 2]), outs
+    assert sorted(c for c, _ in outs) == [0, 2], (
+        f"expected one run to write and one to be refused by the folder lock; exit codes {[c for c, _ in outs]}, "
+        f"last stderr lines {[e.strip().splitlines()[-1:] for _, e in outs]}")
     for code, err in outs:
         assert "Traceback" not in err
         if code == 2:

@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from msk_pipeline.core.geodesic import (cylinder_implicit, ellipsoid_implicit, ellipsoid_samples,
-                                        graph_shortest_path, polyline_shortest_path)
+from msk_pipeline.testing.geodesic import (cylinder_implicit, ellipsoid_implicit, ellipsoid_samples,
+                                           graph_shortest_path, polyline_shortest_path)
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.model import A_REST
 from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm
@@ -20,7 +20,7 @@ from msk_pipeline.core.paths.obstacle_set import obstacle_set_paths
 from msk_pipeline.core.wrap.cylinder import wrap_cylinder
 from msk_pipeline.core.wrap.ellipsoid import wrap_ellipsoid
 from msk_pipeline.core.wrap.sphere import wrap_sphere
-from msk_pipeline.core.testing import two_line_model
+from msk_pipeline.testing.models import two_line_model
 from msk_pipeline.errors import MskError
 from msk_pipeline.validation.tsm import read_tsm_geometry, tsm_deltoid_lengths
 

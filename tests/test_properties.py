@@ -214,7 +214,7 @@ vec_mm = st.tuples(*[st.floats(min_value=-80.0, max_value=80.0)] * 3)
 @st.composite
 def path_models(draw):
     """A random one- to three-line model; near-degenerate radii and positions included."""
-    from msk_pipeline.core.testing import two_line_model
+    from msk_pipeline.testing.models import two_line_model
 
     n = draw(st.integers(min_value=1, max_value=3))
     base = two_line_model(n_lines=n, seed=draw(st.integers(min_value=0, max_value=5)))

@@ -8,7 +8,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from msk_pipeline.config.run import RunConfig
 from msk_pipeline.config.sensitivity import SensitivityConfig
 from msk_pipeline.errors import ConfigError
 from msk_pipeline.stages.sensitivity import run_sensitivity
@@ -77,8 +76,6 @@ def test_bad_target_is_a_config_error_naming_the_field(tmp_path):
 
 
 def test_yaml_section_drives_the_stage(tmp_path):
-    if "sensitivity" not in RunConfig.model_fields:
-        pytest.skip("RunConfig has no 'sensitivity' field")
     run = make_run(tmp_path, sensitivity="""\
         movements: [flexion]
         summary: mean

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from msk_pipeline.config.load import Run, load_run_config
+from msk_pipeline.errors import ConfigError
 
 REPO = Path(__file__).resolve().parents[1]
 SUBJECT = REPO / "configs" / "subjects" / "thesis_deltoid.yaml"
@@ -38,7 +39,7 @@ class ToyResult:
 def toy_simulate(run: Run) -> ToyResult:
     from msk_pipeline.core.dynamics import required_moment
     from msk_pipeline.core.kinematics import movement_kinematics
-    from msk_pipeline.stages.model_build import model_from_tables
+    from msk_pipeline.model.build import model_from_tables
 
     model = model_from_tables(run.subject)
     m = run.config.movement
@@ -78,12 +79,7 @@ def make_run(tmp: Path, *, sensitivity: str = "", step_deg: float = 15.0, name: 
         text += "sensitivity:\n" + textwrap.indent(textwrap.dedent(sensitivity), "  ")
     path = tmp / f"{name}.yaml"
     path.write_text(text)
-    try:
-        return load_run_config(path)
-    except Exception as exc:  # RunConfig without a sensitivity field yet
-        if "sensitivity" in str(exc):
-            pytest.skip("RunConfig has no 'sensitivity' section yet")
-        raise
+    return load_run_config(path)
 
 
 # -- checks of the toy itself (so the framework tests rest on a known response) --------------
@@ -102,3 +98,10 @@ def test_toy_forces_scale_exactly_with_a_mass_override(tmp_path):
     m0 = 3.0511761081125277
     heavier = run.with_config(run.config, run.subject.set_params(**{"segment.mass_kg": m0 * 1.03}))
     np.testing.assert_allclose(toy_simulate(heavier).forces, base * 1.03, rtol=1e-12, atol=1e-12)
+
+
+def test_a_sensitivity_section_with_an_unknown_movement_is_refused(tmp_path):
+    # the section is read (not skipped): a movement the study cannot run is a config error
+    with pytest.raises(ConfigError, match=r"sensitivity\.movements\.0: .*\(got 'circumduction'\)"):
+        make_run(tmp_path, sensitivity="movements: [circumduction]\n")
+    assert make_run(tmp_path, sensitivity="movements: [flexion]\n").config.sensitivity.movements == ["flexion"]

@@ -161,7 +161,7 @@ def default_obstacles(model: ShoulderModel, head_radius: float | None = None, *,
     subject, so the sphere has 39 mm).  Pass the head-sphere radius of a mesh
     subject (``msk_pipeline.mesh.frames.fit_humeral_head``) as ``head_radius``.
 
-    >>> from msk_pipeline.core.testing import two_line_model
+    >>> from msk_pipeline.testing.models import two_line_model
     >>> obs = default_obstacles(two_line_model(), head_radius=0.024)
     >>> round(float(obs.radius[0]), 3)
     0.04

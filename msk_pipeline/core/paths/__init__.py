@@ -105,7 +105,7 @@ def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str
     empty), which the hot paths (moment-arm perturbations, sensitivity) do not need.
 
     >>> from msk_pipeline.core.model import A_REST
-    >>> from msk_pipeline.core.testing import two_line_model
+    >>> from msk_pipeline.testing.models import two_line_model
     >>> r = compute_paths(two_line_model(), A_REST[None], path_model="straight")
     >>> r.lengths.shape
     (1, 2)

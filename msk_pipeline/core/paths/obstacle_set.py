@@ -34,7 +34,7 @@ def obstacle_set_paths(model: ShoulderModel, rotation: np.ndarray, *, obstacles:
 
     >>> import numpy as np
     >>> from msk_pipeline.core.model import A_REST
-    >>> from msk_pipeline.core.testing import two_line_model
+    >>> from msk_pipeline.testing.models import two_line_model
     >>> r = obstacle_set_paths(two_line_model(), A_REST[None])
     >>> r.lengths.shape, r.points.shape
     ((1, 2), (1, 2, 10, 3))
