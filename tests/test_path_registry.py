@@ -18,11 +18,10 @@ from msk_pipeline.core.flags import DEGENERATE, PathFlag, flag_diagnostics
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm
-from msk_pipeline.core.paths import (PATH_MODELS, PathResult, compute_paths, path_model_names, register,
-                                     rest_lengths)
+from msk_pipeline.core.paths import PATH_MODELS, PathResult, compute_paths, path_model_names, register, rest_lengths
 from msk_pipeline.core.paths.base import attachments_h, humerus_result
-from msk_pipeline.testing.models import two_line_model
 from msk_pipeline.errors import ConfigError, InputError
+from msk_pipeline.testing.models import two_line_model
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / "msk_pipeline" / "core"

@@ -15,6 +15,7 @@ not reported unless asked for (``include=``).
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,7 +88,7 @@ def add_frame_range(diag: Diagnostics, kind: str, hit: np.ndarray, angles_deg: n
              line_id=line_id, n_frames=int(frames.size), first_angle_deg=first, last_angle_deg=last)
 
 
-def flag_diagnostics(flags: np.ndarray, angles_deg: np.ndarray, line_ids, movement: str, *,
+def flag_diagnostics(flags: np.ndarray, angles_deg: np.ndarray, line_ids: Sequence[str], movement: str, *,
                      include: PathFlag = DEGENERATE) -> Diagnostics:
     """One diagnostic per flag member in ``include`` and line that has it, with its frame range.
 
@@ -113,6 +114,6 @@ def flag_diagnostics(flags: np.ndarray, angles_deg: np.ndarray, line_ids, moveme
         hit = (flags & member) != 0
         for j in np.flatnonzero(hit.any(axis=0)):
             add_frame_range(diag, member.kind, hit[:, j], angles_deg, movement,
-                            f"{line_ids[j]}: {member.message} at {{n}} frame(s), {{first}}-{{last}} deg",
-                            line_ids[j])
+                            f"{line_ids[int(j)]}: {member.message} at {{n}} frame(s), {{first}}-{{last}} deg",
+                            line_ids[int(j)])
     return diag

@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.model import ShoulderModel
@@ -81,7 +82,7 @@ class Obstacles:
     sense: np.ndarray                     # (n,) int in {-1, 0, 1}
     names: tuple[str, ...] = field(default=())
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         m = len(self.kind)
         for k in self.kind:
             if k not in KINDS:
@@ -114,7 +115,7 @@ class Obstacles:
         return len(self.line_obstacle)
 
     @classmethod
-    def build(cls, shapes: list[dict], line_obstacle, sense=None) -> "Obstacles":
+    def build(cls, shapes: list[dict], line_obstacle: ArrayLike, sense: ArrayLike | None = None) -> Obstacles:
         """From a list of dicts: ``{"kind": "sphere", "centre_h": ..., "radius": ...}``,
         ``{"kind": "cylinder", "centre_h", "axis_h", "radius"}``,
         ``{"kind": "ellipsoid", "centre_h", "semi_axes", "axes_h" (optional, default identity)}``."""
@@ -144,14 +145,14 @@ class Obstacles:
                    axes_h=axes, line_obstacle=lo, sense=se, names=tuple(names))
 
     @classmethod
-    def sphere(cls, *, centre_h, radius: float, n_lines: int) -> "Obstacles":
+    def sphere(cls, *, centre_h: ArrayLike, radius: float, n_lines: int) -> Obstacles:
         """One sphere for all ``n_lines`` lines."""
         return cls.build([{"kind": "sphere", "centre_h": centre_h, "radius": radius, "name": "head"}],
                          np.zeros(n_lines, dtype=int))
 
 
 def default_obstacles(model: ShoulderModel, head_radius: float | None = None, *,
-                      margin: float = SOFT_TISSUE_MARGIN_M, centre_h=None) -> Obstacles:
+                      margin: float = SOFT_TISSUE_MARGIN_M, centre_h: ArrayLike | None = None) -> Obstacles:
     """One sphere for all lines: the humeral head plus a soft-tissue margin.
 
     Centre: the GH centre (``model.gh_h``; for a mesh subject this is the centre of
@@ -175,7 +176,8 @@ def default_obstacles(model: ShoulderModel, head_radius: float | None = None, *,
 
 
 
-def wrap_obstacle(p_h, s_h, obstacles: Obstacles, j: int, sense, *, arc_points: int = 8,
+def wrap_obstacle(p_h: np.ndarray, s_h: np.ndarray, obstacles: Obstacles, j: int, sense: ArrayLike, *,
+                  arc_points: int = 8,
                   nodes: int = 25) -> Wrap:
     """Wrap ``p_h -> s_h`` (S + (3,), humerus frame) over obstacle ``j``; result in the humerus frame."""
     kind = obstacles.kind[j]

@@ -24,6 +24,7 @@ other path models read :func:`path_model_names`.
 from __future__ import annotations
 
 from dataclasses import fields, is_dataclass
+from typing import Any
 
 import numpy as np
 
@@ -31,8 +32,15 @@ from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.core.paths.base import NoOptions, PathModel, PathResult
 from msk_pipeline.core.paths.obstacle_set import ObstacleSetPaths
 from msk_pipeline.core.paths.straight import StraightPaths
-from msk_pipeline.core.paths.torus import (TORUS_RADIUS_RULES, TorusPaths, _torus_lengths, _torus_sides,
-                                           pose_radius, radius_rule, torus_rest_lengths)
+from msk_pipeline.core.paths.torus import (
+    TORUS_RADIUS_RULES,
+    TorusPaths,
+    _torus_lengths,
+    _torus_sides,
+    pose_radius,
+    radius_rule,
+    torus_rest_lengths,
+)
 from msk_pipeline.core.paths.via_point import ViaPointPaths
 from msk_pipeline.errors import InputError
 
@@ -78,7 +86,7 @@ def path_model_names() -> tuple[str, ...]:
     return tuple(PATH_MODELS)
 
 
-def _options(path_model: PathModel, options: dict):
+def _options(path_model: PathModel, options: dict[str, Any]) -> Any:
     """The options dataclass of ``path_model`` from keyword ``options``.
 
     Options of the other registered models are ignored (callers pass one set of
@@ -93,7 +101,7 @@ def _options(path_model: PathModel, options: dict):
 
 
 def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str = "torus", arc_points: int = 8,
-                  with_points: bool = True, **options) -> PathResult:
+                  with_points: bool = True, **options: Any) -> PathResult:
     """Paths for humerus orientations ``rotation`` (F, 3, 3) with the registered ``path_model``.
 
     ``options`` are the fields of the model's options dataclass: ``torus``

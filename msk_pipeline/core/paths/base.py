@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -47,8 +47,11 @@ class PathModel(Protocol):
     :class:`~msk_pipeline.core.flags.PathFlag` bits that apply.
     """
 
-    name: ClassVar[str]
-    options: ClassVar[type]
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def options(self) -> type: ...
 
     def compute(self, model: ShoulderModel, rotation: np.ndarray, *, with_points: bool, arc_points: int,
                 options: Any) -> PathResult: ...

@@ -65,7 +65,8 @@ def obstacle_set_paths(model: ShoulderModel, rotation: np.ndarray, *, obstacles:
                       k_bulge=np.ones((n_frames, n)), flags=flags)
 
 
-def _per_obstacle(origin_h, insertion_h, obstacles: Obstacles, *, arc_points, nodes):
+def _per_obstacle(origin_h: np.ndarray, insertion_h: np.ndarray, obstacles: Obstacles, *, arc_points: int,
+                  nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Lines grouped by obstacle; lines without one stay straight."""
     n_frames, n = origin_h.shape[:2]
     lengths = np.linalg.norm(origin_h - insertion_h, axis=-1)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.core.bulging import bone_correction, bulged_centres, part_midpoints
 from msk_pipeline.core.flags import PathFlag
@@ -21,7 +22,7 @@ from msk_pipeline.errors import InputError
 
 
 def _torus_sides(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.ndarray,
-                 radius: np.ndarray):
+                 radius: np.ndarray) -> tuple[WrapSide, WrapSide, np.ndarray]:
     """Both sides of every torus path in one vectorised call; (origin side, insertion side, lengths)."""
     rel = np.stack(np.broadcast_arrays(origin_h - centres, insertion_h - centres))
     both = wrap_side(rel, np.broadcast_to(radius, rel.shape[:-1]))
@@ -29,14 +30,15 @@ def _torus_sides(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.ndar
     return sides[0], sides[1], both.straight.sum(axis=0) + both.arc.sum(axis=0)
 
 
-def _torus_lengths(origin_h, insertion_h, centres, radius) -> np.ndarray:
+def _torus_lengths(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.ndarray,
+                   radius: np.ndarray) -> np.ndarray:
     return _torus_sides(origin_h, insertion_h, centres, radius)[2]
 
 
 TORUS_RADIUS_RULES = ("smooth", "current", "rest")
 
 
-def radius_rule(height, rest_height, rule: str = "smooth") -> np.ndarray:
+def radius_rule(height: ArrayLike, rest_height: ArrayLike, rule: str = "smooth") -> np.ndarray:
     """Torus radius as a function of the origin's height ``h`` over the torus plane.
 
     ``rest_height`` is ``h0``, the height at rest (Step II of Section 7.2 gives
@@ -104,8 +106,8 @@ class TorusPaths:
         centres = np.broadcast_to(model.torus_h, origin_h.shape)
         radius = pose_radius(model, origin_h, options.torus_radius)
         if options.bulging:
-            l_all = _torus_lengths(np.concatenate([model.origin_rest_h[None], origin_h]), model.insertion_h, model.torus_h,
-                                   np.concatenate([model.torus_radius[None], radius]))   # L_orig, then L
+            l_all = _torus_lengths(np.concatenate([model.origin_rest_h[None], origin_h]), model.insertion_h,
+                                   model.torus_h, np.concatenate([model.torus_radius[None], radius]))  # L_orig, then L
             k_bulge = l_all[0] / l_all[1:]
             n_parts = len(model.part_ids)
             centres = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts)

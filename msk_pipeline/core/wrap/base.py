@@ -35,13 +35,15 @@ class Wrap:
 
 
 
-def chord_points(p, s, k):
+def chord_points(p: np.ndarray, s: np.ndarray, k: int) -> np.ndarray:
     """``k`` points evenly inside the chord ``p -> s``, S + (k, 3)."""
     t = (np.arange(k) + 1.0) / (k + 1.0)
     return p[..., None, :] + (s - p)[..., None, :] * t[:, None]
 
 
-def finish(p, s, length, arc, q, t, arc_pts, active, flags, tan_q, tan_t) -> Wrap:
+def finish(p: np.ndarray, s: np.ndarray, length: np.ndarray, arc: np.ndarray, q: np.ndarray, t: np.ndarray,
+           arc_pts: np.ndarray, active: np.ndarray, flags: np.ndarray, tan_q: np.ndarray,
+           tan_t: np.ndarray) -> Wrap:
     """Common tail: inactive rows become the chord; directions at the tangent points."""
     a3 = active[..., None]
     off = ~active

@@ -9,6 +9,7 @@ cylinder on the other side gives a straight line.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.vectors import unit
@@ -17,7 +18,8 @@ from msk_pipeline.core.wrap.base import Wrap, finish
 _TWO_PI = 2.0 * np.pi
 
 
-def wrap_cylinder(p, s, radius, sense=0, *, arc_points: int = 8) -> Wrap:
+def wrap_cylinder(p: ArrayLike, s: ArrayLike, radius: ArrayLike, sense: ArrayLike = 0, *,
+                  arc_points: int = 8) -> Wrap:
     """Path from ``p`` to ``s`` around an infinite cylinder (axis = local Z through the origin).
 
     Closed form by unrolling: in the cross-section the path is tangent - arc -

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import fields
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.vectors import cross, norm, perpendicular, unit
@@ -23,7 +24,7 @@ def _path_laplacian(k: int) -> np.ndarray:
     return lap
 
 
-def _ellipsoid_objective(x, p, s, m):
+def _ellipsoid_objective(x: np.ndarray, p: np.ndarray, s: np.ndarray, m: int) -> np.ndarray:
     """F = |x0 - p| + |x_last - s| + sqrt(m sum |dx|^2) for nodes x (A, K, 3)."""
     d = np.diff(x, axis=1)
     e = np.einsum("akc,akc->a", d, d)
@@ -31,14 +32,14 @@ def _ellipsoid_objective(x, p, s, m):
             + np.sqrt(m * e))
 
 
-def _retract(x, inv_a2):
+def _retract(x: np.ndarray, inv_a2: np.ndarray) -> np.ndarray:
     """Radial projection of points (..., 3) onto the ellipsoid sum(x^2 / a^2) = 1."""
     qv = np.einsum("...c,...c->...", x * x, inv_a2)
     return x / np.sqrt(qv)[..., None]
 
 
-def wrap_ellipsoid(p, s, semi_axes, *, arc_points: int = 8, nodes: int = 25, tol: float = 1e-11,
-                   max_iter: int = 150) -> Wrap:
+def wrap_ellipsoid(p: ArrayLike, s: ArrayLike, semi_axes: ArrayLike, *, arc_points: int = 8, nodes: int = 25,
+                   tol: float = 1e-11, max_iter: int = 150) -> Wrap:
     """Shortest path from ``p`` to ``s`` (S + (3,), ellipsoid principal frame) over an ellipsoid.
 
     The wrap is active when the chord enters the ellipsoid (an affine map to
@@ -174,7 +175,7 @@ def _spd_solve(h: np.ndarray, g: np.ndarray) -> np.ndarray:
     return x
 
 
-def _retract_end(y, e, inv_a2):
+def _retract_end(y: np.ndarray, e: np.ndarray, inv_a2: np.ndarray) -> np.ndarray:
     """Project points y (A, 3) onto the tangent ellipse of the external points e (A, 3).
 
     For the ellipsoid ``x^T M x = 1`` the tangent points seen from ``e`` lie on the
@@ -194,14 +195,15 @@ def _retract_end(y, e, inv_a2):
     return c + tt[:, None] * d
 
 
-def _retract_all(x, p, s, inv_a2):
+def _retract_all(x: np.ndarray, p: np.ndarray, s: np.ndarray, inv_a2: np.ndarray) -> np.ndarray:
     out = _retract(x, inv_a2[:, None, :])
     out[:, 0] = _retract_end(x[:, 0], p, inv_a2)
     out[:, -1] = _retract_end(x[:, -1], s, inv_a2)
     return out
 
 
-def _ellipsoid_newton(p, s, a, x0, *, tol, max_iter):
+def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarray, *, tol: float,
+                      max_iter: int) -> tuple[np.ndarray, np.ndarray]:
     """Riemannian Newton for the discrete geodesic; returns nodes (A, K, 3) and converged (A,).
 
     Interior nodes move on the ellipsoid (2 degrees of freedom each); the end

@@ -7,13 +7,14 @@ arc, the "law of cosines" of the thesis, Section 4.2.2).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.vectors import cross, norm, perpendicular, unit
 from msk_pipeline.core.wrap.base import Wrap, finish
 
 
-def wrap_sphere(p, s, radius, *, arc_points: int = 8) -> Wrap:
+def wrap_sphere(p: ArrayLike, s: ArrayLike, radius: ArrayLike, *, arc_points: int = 8) -> Wrap:
     """Shortest path from ``p`` to ``s`` (S + (3,), relative to the centre) around a sphere.
 
     Closed form: in the plane of the centre, ``p`` and ``s`` (unit vectors

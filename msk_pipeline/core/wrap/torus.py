@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.core.flags import PathFlag
 
@@ -57,7 +58,7 @@ class WrapSide:
                 + r * (np.cos(ang)[..., None] * self.e1[..., None, :] + np.sin(ang)[..., None] * e2))
 
 
-def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
+def wrap_side(p_t: ArrayLike, radius: ArrayLike) -> WrapSide:
     """Wrap from attachment ``p_t`` (S + (3,), torus frame) to the torus centre.
 
     >>> import numpy as np
@@ -125,7 +126,7 @@ def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
                     arc_start=theta_q, arc_sweep=sweep, sphere_center=centre, e1=e1, flags=flags)
 
 
-def arc_length_law_of_cosines(q_t: np.ndarray, c_t: np.ndarray, radius) -> np.ndarray:
+def arc_length_law_of_cosines(q_t: ArrayLike, c_t: ArrayLike, radius: ArrayLike) -> np.ndarray:
     """Arc length from the chord (Eq. 7.9 as restored): ``R acos(1 - c^2 / (2 R^2))``."""
     c2 = np.sum((np.asarray(q_t) - np.asarray(c_t)) ** 2, axis=-1)
     R = np.asarray(radius, dtype=float)
