@@ -29,7 +29,7 @@ import pytest
 
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.paths import compute_paths, rest_lengths
-from msk_pipeline.core.torus import FLAG_INSIDE
+from msk_pipeline.core.flags import PathFlag
 from tests.conftest import CONFIGS, ROOT, shared_or_skip
 
 MOVEMENTS = {"abduction": ("abduction", None, 90.0), "flexion": ("flexion", None, 90.0),
@@ -209,13 +209,13 @@ def test_no_origin_inside_its_sphere(thesis_model, movement):
     """The smooth rule never puts an origin inside its wrapping sphere; the rest radius does."""
     kin = _kin(movement)
     smooth = compute_paths(thesis_model, kin.rotation, path_model="torus", with_points=False)
-    assert not (smooth.flags & FLAG_INSIDE).any()
+    assert not (smooth.flags & PathFlag.INSIDE_SPHERE).any()
 
 
 def test_rest_radius_puts_origins_inside(thesis_model):
     rest = compute_paths(thesis_model, _kin("abduction").rotation, path_model="torus", with_points=False,
                          torus_radius="rest")
-    assert (rest.flags & FLAG_INSIDE).any()
+    assert (rest.flags & PathFlag.INSIDE_SPHERE).any()
 
 
 def test_rest_lengths_are_those_of_step_two(thesis_model):

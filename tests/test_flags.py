@@ -106,3 +106,18 @@ def test_thesis_configs_have_no_path_flags(config):
     r = paths_of(run, model, kin.rotation, with_points=False)
     assert not r.flags.any()
     assert not flag_diagnostics(r.flags, kin.angles_deg, model.line_ids, kin.movement)
+
+
+def test_probe_head_inside_obstacle_reaches_diagnostics():
+    """The thesis subject with a 150 mm head: every line falls back to a straight line, and says so."""
+    from msk_pipeline import load_run, simulate
+    from tests.conftest import CONFIGS
+
+    run = load_run(CONFIGS / "thesis_abduction.yaml")
+    run = run.with_config(run.config.set_params(**{"paths.model": "obstacle_set",
+                                                   "paths.obstacles.head_radius_mm": 150.0,
+                                                   "movement.step_deg": 10.0}))
+    result = simulate(run)
+    items = [d for d in result.diagnostics.items if d["kind"] == "attachment_inside_obstacle"]
+    assert {d["line_id"] for d in items} == set(result.line_ids)
+    assert all(d["n_frames"] == result.kinematics.n_frames for d in items)

@@ -1,6 +1,6 @@
 """Property-based tests (hypothesis) of the wrapping geometry.
 
-``msk_pipeline.core.torus.wrap_side`` and ``msk_pipeline.core.paths.compute_paths``
+``msk_pipeline.core.wrap.torus.wrap_side`` and ``msk_pipeline.core.paths.compute_paths``
 get random attachments, torus centres and radii, with weight on the
 near-degenerate ones: attachments on the torus axis, on the wrapping sphere,
 in the torus plane, at the torus centre, very far away, and radii from 1 um

@@ -15,7 +15,6 @@ import numpy as np
 
 from msk_pipeline.core.model import BoneEllipse
 
-FLAG_BONE_SHIFT = 4   # the torus group of this line was shifted out of the bone ellipse
 MAX_CORRECTION_PASSES = 20
 
 

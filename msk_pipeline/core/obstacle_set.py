@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.vectors import perpendicular
 from msk_pipeline.core.wrap.base import Wrap
@@ -34,13 +33,6 @@ from msk_pipeline.core.wrap.cylinder import wrap_cylinder
 from msk_pipeline.core.wrap.ellipsoid import wrap_ellipsoid
 from msk_pipeline.core.wrap.sphere import wrap_sphere
 from msk_pipeline.errors import MskError
-
-#: Old names of the obstacle-set flags (aliases of :class:`~msk_pipeline.core.flags.PathFlag` members).
-FLAG_INACTIVE = PathFlag.LIFT_OFF
-FLAG_INSIDE_OBSTACLE = PathFlag.INSIDE_OBSTACLE
-FLAG_WRONG_SIDE = PathFlag.WRONG_SIDE
-FLAG_AMBIGUOUS = PathFlag.AMBIGUOUS
-FLAG_NOT_CONVERGED = PathFlag.NOT_CONVERGED
 
 #: Soft tissue between the humeral-head cartilage and the deltoid's line of action [m]:
 #: rotator-cuff tendon + subacromial bursa (about the acromiohumeral distance, 7-14 mm) plus

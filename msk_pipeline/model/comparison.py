@@ -11,7 +11,7 @@ import pandas as pd
 
 from msk_pipeline.config.load import Run
 from msk_pipeline.core.model import ShoulderModel
-from msk_pipeline.core.obstacle_set import FLAG_INACTIVE
+from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.paths import PATH_MODELS
 from msk_pipeline.errors import MskError
 from msk_pipeline.model.simulation import forces_for_paths, kinematics_of, paths_of
@@ -34,7 +34,7 @@ def other_path_models(run: Run, model: ShoulderModel, *, with_forces: bool = Tru
             notes.append(f"path model {pm!r} not compared: {exc.__class__.__name__}: {exc}")
             continue
         if pm == "obstacle_set":
-            off = (res.flags & FLAG_INACTIVE) != 0
+            off = (res.flags & PathFlag.LIFT_OFF) != 0
             lift_off = {lid: (float(kin.angles_deg[np.argmax(off[:, j])]) if off[:, j].any() else np.nan)
                         for j, lid in enumerate(model.line_ids)}
         quantities = {"length": res.lengths * 1000.0}

@@ -15,12 +15,12 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.config.load import Run
+from msk_pipeline.core.flags import add_frame_range, flag_diagnostics
 from msk_pipeline.core.forces import ForceResult
 from msk_pipeline.core.kinematics import Kinematics, movement_kinematics
 from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.core.moment_arms import virtual_work_moments
 from msk_pipeline.core.paths import PathResult, compute_paths
-from msk_pipeline.core.torus import FLAG_INSIDE, FLAG_ON_AXIS
 from msk_pipeline.errors import Diagnostics
 from msk_pipeline.model.build import segment_of
 
@@ -95,28 +95,6 @@ class SimulationResult:
         return self.kinematics.angles_deg
 
 
-def _add_frame_range(diag: Diagnostics, kind: str, hit: np.ndarray, angles_deg: np.ndarray, movement: str,
-                     template: str, line_id: str = "") -> None:
-    """One diagnostic for the frames where ``hit`` (F,) is true; ``template`` may use {n}, {first}, {last}."""
-    frames = np.flatnonzero(hit)
-    first, last = float(angles_deg[frames[0]]), float(angles_deg[frames[-1]])
-    diag.add(kind, template.format(n=frames.size, first=f"{first:g}", last=f"{last:g}"), movement=movement,
-             line_id=line_id, n_frames=int(frames.size), first_angle_deg=first, last_angle_deg=last)
-
-
-def path_diagnostics(movement: str, angles_deg: np.ndarray, line_ids, flags: np.ndarray) -> Diagnostics:
-    diag = Diagnostics()
-    for bit, kind, text in ((FLAG_INSIDE, "attachment_inside_torus",
-                             "attachment inside its torus circle: wrapped on the circle through it"),
-                            (FLAG_ON_AXIS, "attachment_on_torus_axis",
-                             "attachment on the torus axis: wrapping plane undefined")):
-        hit = (flags & bit) != 0
-        for j in np.flatnonzero(hit.any(axis=0)):
-            _add_frame_range(diag, kind, hit[:, j], angles_deg, movement,
-                             f"{line_ids[j]}: {text} at {{n}} frame(s), {{first}}-{{last}} deg", line_ids[j])
-    return diag
-
-
 def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: PathResult):
     """Hill model, inverse dynamics and static optimisation for given paths (a ForceResult)."""
     from msk_pipeline.core.forces import chain_rule_velocities, muscle_forces
@@ -142,15 +120,15 @@ def simulate_model(run: Run, model: ShoulderModel, *, with_points: bool = True) 
     kin = kinematics_of(run)
     paths = paths_of(run, model, kin.rotation, with_points=with_points)
     forces = forces_for_paths(run, model, kin, paths)
-    diag = path_diagnostics(kin.movement, kin.angles_deg, model.line_ids, paths.flags)
+    diag = flag_diagnostics(paths.flags, kin.angles_deg, model.line_ids, kin.movement)
     need = np.asarray(forces.needs_reserve)
     if need.any():
         peak = float(np.linalg.norm(forces.reserve_nm, axis=1).max())
-        _add_frame_range(diag, "reserve_torque", need, kin.angles_deg, kin.movement,
+        add_frame_range(diag, "reserve_torque", need, kin.angles_deg, kin.movement,
                          f"{{n}} frame(s) need reserve torques ({{first}}-{{last}} deg, peak {peak:.3g} N m)")
     bad = ~np.asarray(forces.converged)
     if bad.any():
-        _add_frame_range(diag, "optimisation_not_converged", bad, kin.angles_deg, kin.movement,
+        add_frame_range(diag, "optimisation_not_converged", bad, kin.angles_deg, kin.movement,
                          "static optimisation did not converge at {n} frame(s) ({first}-{last} deg)")
     _, seg_table = segment_of(run.subject)
     return SimulationResult(model=model, kinematics=kin, paths=paths, forces=forces, diagnostics=diag,
