@@ -56,10 +56,35 @@ def _versions() -> str:
     return ", ".join([f"msk-pipeline {__version__}", f"python {platform.python_version()}", *found])
 
 
-def _file_logging(folder: Path) -> logging.Handler:
-    """Append this run's messages, command line and versions to ``<run folder>/msk.log``."""
+class _RunLogHandler(logging.FileHandler):
+    """``msk.log``: a write that fails (disk full) stops the file log, without a traceback per message.
+
+    The console still shows every message; the error that follows names the file that could
+    not be written.
+    """
+
+    broken = False
+
+    def emit(self, record):
+        if not self.broken:
+            super().emit(record)
+
+    def handleError(self, record):  # noqa: N802 (logging's name)
+        self.broken = True
+
+
+def _file_logging(folder: Path) -> logging.Handler | None:
+    """Append this run's messages, command line and versions to ``<run folder>/msk.log``.
+
+    None (no file log) when the run folder is on read-only media.
+    """
+    from msk_pipeline.io.lock import is_read_only
+
+    if is_read_only(folder):
+        log.debug("%s is read-only: no msk.log", folder)
+        return None
     folder.mkdir(parents=True, exist_ok=True)
-    handler = logging.FileHandler(folder / "msk.log", encoding="utf-8")
+    handler = _RunLogHandler(folder / "msk.log", encoding="utf-8")
     handler.setLevel(logging.DEBUG)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
     logging.getLogger("msk").addHandler(handler)
@@ -69,8 +94,9 @@ def _file_logging(folder: Path) -> logging.Handler:
     return handler
 
 
-def _log_to_file_only(handler: logging.Handler, level: int, message: str) -> None:
-    handler.handle(logging.LogRecord("msk", level, __file__, 0, message, None, None))
+def _log_to_file_only(handler: logging.Handler | None, level: int, message: str) -> None:
+    if handler is not None:
+        handler.handle(logging.LogRecord("msk", level, __file__, 0, message, None, None))
 
 
 def _report_diagnostics(ctx: Context, stage: str, diag) -> None:
@@ -100,10 +126,12 @@ def _report_recorded(ctx: Context, run, stage) -> None:
 
 def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = True, **kwargs) -> None:
     from msk_pipeline.config.load import load_run_config
-    from msk_pipeline.io.lock import folder_lock
+    from msk_pipeline.io.lock import check_wait, claim_run_folder, folder_lock
 
     t0 = time.perf_counter()
+    check_wait(ctx.wait)
     run = load_run_config(config)
+    claim_run_folder(run.folder)
     try:
         handler = _file_logging(run.folder)
     except OSError as exc:
@@ -134,8 +162,9 @@ def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = Tr
         _log_to_file_only(handler, logging.ERROR, f"internal error: {exc.__class__.__name__}: {exc}")
         raise
     finally:
-        logging.getLogger("msk").removeHandler(handler)
-        handler.close()
+        if handler is not None:
+            logging.getLogger("msk").removeHandler(handler)
+            handler.close()
 
 
 def _guard(ctx: Context, fn, *args, **kwargs) -> None:
@@ -198,7 +227,9 @@ for _stage in STAGES:
 @cli.command("sensitivity")
 @click.argument("config", type=click.Path())
 @click.option("--jobs", type=int, default=None, help="Local worker processes (default: all cores).")
-@click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:8786.")
+@click.option("--scheduler", default=None,
+              help="Dask scheduler address, e.g. tcp://HOST:8786 (default: $MSK_DASK_SCHEDULER; a config "
+                   "may not name one).")
 @click.option("--no-resume", is_flag=True, help="Ignore partial results of an earlier run.")
 @click.pass_obj
 def sensitivity_command(ctx: Context, config, jobs, scheduler, no_resume):

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import importlib
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from msk_pipeline.config.load import Run
-from msk_pipeline.errors import ConfigError, Diagnostics
+from msk_pipeline.errors import ConfigError, Diagnostics, MskError
 from msk_pipeline.io.atomic import sha256_file
 from msk_pipeline.io.manifest import RunFolder
 
@@ -53,21 +54,30 @@ def has_meshes(run: Run) -> bool:
     return run.subject.meshes is not None
 
 
+def _written_name(run: Run, path) -> str:
+    """How a file a stage wrote is named in the manifest: relative to the run folder."""
+    return os.path.relpath(Path(path).resolve(), run.folder)
+
+
 def is_fresh(run: Run, stage: Stage) -> bool:
     """True when the stage's outputs exist, are intact, and were made from the current inputs.
 
-    An input recorded in an output's manifest entry is either another artefact
-    of the run folder (compared with its current manifest hash) or a file
-    (compared with its current content hash); the subject file and the run
-    config are always inputs.  An output whose stage did not finish (killed,
-    or run outside :func:`run_stage`) has no ``run_config_sha256`` and is not
-    fresh.
+    Intact: every file the stage wrote in its last complete run (artefacts,
+    ``meshes/*.ply``, the report and its figures) exists and has the bytes it
+    was written with.  An input recorded in an output's manifest entry is
+    either another artefact of the run folder (compared with its current
+    manifest hash), the subject file or run config, or a file named by the
+    subject, resolved relative to the subject file as the stage read it
+    (whatever the current directory); an input that cannot be found is not
+    fresh.  An output whose stage did not finish (killed, or run outside
+    :func:`run_stage`) has no ``run_config_sha256`` and is not fresh.
     """
     folder = RunFolder(run.folder)
     manifest = folder.load()["artefacts"]
     from msk_pipeline import __version__
     config_digest = sha256_file(run.config_path)
     subject_digest = sha256_file(run.subject_path)
+    current = {"subject": subject_digest, "config": config_digest}
     for name in stage.outputs:
         entry = manifest.get(name)
         target = run.folder / name
@@ -77,30 +87,36 @@ def is_fresh(run: Run, stage: Stage) -> bool:
             return False
         for key, digest in (entry.get("inputs") or {}).items():
             if key in manifest:
-                if manifest[key].get("sha256") != digest:
-                    return False
-            elif key == "subject":
-                if subject_digest != digest:
-                    return False
-            elif key == "config":
-                if config_digest != digest:
-                    return False
-            elif Path(key).is_file():
-                if sha256_file(key) != digest:
-                    return False
+                found = manifest[key].get("sha256")
+            elif key in current:
+                found = current[key]
+            else:
+                path = run.subject_file(key)
+                found = sha256_file(path) if path.is_file() else None
+            if found != digest:
+                return False
         if entry.get("run_config_sha256") != config_digest:
             return False
         if entry.get("subject_sha256") not in (None, subject_digest):
             return False
+        written = entry.get("written")
+        if not written:
+            return False
+        for other, digest in written.items():
+            path = run.folder / other
+            if not path.is_file() or sha256_file(path) != digest:
+                return False
     return True
 
 
-def record_run_config(run: Run, stage: Stage, diagnostics: Diagnostics | None = None) -> None:
+def record_run_config(run: Run, stage: Stage, diagnostics: Diagnostics | None = None,
+                      written: list | None = None) -> None:
     """Tie the stage's outputs to the run config and subject file that produced them.
 
-    Also records the stage's diagnostics (one line per kind) so that a rerun
-    that finds the outputs fresh can still report them (and ``--strict`` can
-    still refuse them).
+    Also records every file the stage wrote, with its hash (so that a missing
+    or changed one makes the stage stale), and the stage's diagnostics (one
+    line per kind) so that a rerun that finds the outputs fresh can still
+    report them (and ``--strict`` can still refuse them).
     """
     folder = RunFolder(run.folder)
     data = folder.load()
@@ -108,12 +124,14 @@ def record_run_config(run: Run, stage: Stage, diagnostics: Diagnostics | None = 
     subject_digest = sha256_file(run.subject_path)
     summary = diagnostics.summary() if diagnostics else []
     n_items = len(diagnostics.items) if diagnostics else 0
+    files = dict(sorted((_written_name(run, p), sha256_file(p)) for p in written or []))
     for name in stage.outputs:
         if name in data["artefacts"]:
             data["artefacts"][name]["run_config_sha256"] = digest
             data["artefacts"][name]["subject_sha256"] = subject_digest
             data["artefacts"][name]["diagnostics"] = summary
             data["artefacts"][name]["n_diagnostics"] = n_items
+            data["artefacts"][name]["written"] = files
     folder._save(data)
 
 
@@ -132,16 +150,20 @@ def run_stage(run: Run, stage: Stage, **kwargs) -> tuple[list, Diagnostics, floa
 
     A :class:`ConfigError` raised by a stage without naming a file is about
     the subject (the run config was validated on loading): it gets the
-    subject file's name.
+    subject file's name.  Any other error that names no file (the core
+    numerics, a scheduler that cannot be reached) gets the run config's and
+    the subject's names.
     """
     start = time.perf_counter()
     try:
         result = stage.load()(run, **kwargs)
-    except ConfigError as exc:
-        if exc.file is None:
-            raise ConfigError(exc.message, file=str(run.subject_path), field=exc.field) from exc
-        raise
+    except MskError as exc:
+        if exc.file is not None:
+            raise
+        file = str(run.subject_path) if isinstance(exc, ConfigError) else \
+            f"{run.config_path} (subject {run.subject_path})"
+        raise type(exc)(exc.message, file=file, field=exc.field) from exc
     written, diag = (result if isinstance(result, tuple) else (result, Diagnostics()))
     if written:
-        record_run_config(run, stage, diag)
+        record_run_config(run, stage, diag, written)
     return list(written or []), diag, time.perf_counter() - start

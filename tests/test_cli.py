@@ -221,7 +221,7 @@ def test_strict_turns_degenerate_numerics_into_an_error(tmp_path, fast_validate)
 def test_no_degenerate_case_passes_strict(tmp_path):
     """Straight lines have no wrapping flags, and about the movement axis alone they need no reserve."""
     cfg = write_run(tmp_path, paths={"model": "straight"}, dynamics={"enforce": "movement_axis"},
-                    movement={"kind": "abduction", "start_deg": 10, "stop_deg": 40, "step_deg": 10})
+                    movement={"kind": "abduction", "start_deg": 10, "stop_deg": 50, "step_deg": 10})
     res = invoke("--strict", "simulate", cfg)
     assert res.exit_code == 0, res.output
     assert "warning" not in res.stderr

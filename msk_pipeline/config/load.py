@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import difflib
 import re
+import reprlib
+import stat
 import types
 import typing
 from dataclasses import dataclass
@@ -34,7 +36,7 @@ from typing import TypeVar
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from msk_pipeline.config.run import RunConfig
+from msk_pipeline.config.run import RunConfig, frame_problem
 from msk_pipeline.config.subject import SubjectConfig
 from msk_pipeline.errors import ConfigError
 
@@ -73,11 +75,67 @@ def _construct_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, deep: b
 
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
+#: Largest config or subject file read, in bytes (the bundled ones are below 10 kB).
+MAX_CONFIG_BYTES = 1 << 20
+#: Most YAML nodes a file may hold once its aliases are expanded (a "billion laughs" guard).
+MAX_YAML_NODES = 100_000
+
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_NUMBER_TAGS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+
+
+def _check_nodes(root: yaml.Node, *, file: str) -> None:
+    """Refuse what YAML would read silently or at unbounded cost.
+
+    Counts the nodes with every alias expanded (each shared node is counted as
+    often as it is used, in time linear in the file), refuses merge keys
+    (``<<``) and YAML 1.1 sexagesimal numbers (``1:30`` read as 90).
+    """
+    sizes: dict[int, int] = {}
+
+    def where(node) -> str:
+        return f"line {node.start_mark.line + 1}, column {node.start_mark.column + 1}: "
+
+    def size(node) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        sizes[key] = 1                     # a recursive alias counts once more, not forever
+        if isinstance(node, yaml.ScalarNode):
+            if node.tag in _NUMBER_TAGS and ":" in node.value:
+                raise ConfigError(f"{where(node)}{node.value!r} is a YAML 1.1 sexagesimal number (read as "
+                                  "base 60); write a plain decimal number", file=file)
+            return 1
+        total = 1
+        children = node.value if isinstance(node, yaml.SequenceNode) else \
+            [n for pair in node.value for n in pair]
+        if isinstance(node, yaml.MappingNode):
+            for key_node, _ in node.value:
+                if key_node.tag == _MERGE_TAG:
+                    raise ConfigError(f"{where(key_node)}YAML merge keys ('<<') are not supported; "
+                                      "write the keys out", file=file)
+        for child in children:
+            total += size(child)
+            if total > MAX_YAML_NODES:
+                raise ConfigError(f"YAML holds more than {MAX_YAML_NODES} values once its aliases are "
+                                  "expanded; expected a config of a few hundred", file=file)
+        sizes[key] = total
+        return total
+
+    size(root)
+
 
 def parse_yaml_text(text: str, *, file: str) -> dict:
     """Parse YAML text into a mapping; :class:`ConfigError` (one line, with line and column) if not."""
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+        loader = _UniqueKeyLoader(text)
+        try:
+            node = loader.get_single_node()
+            if node is not None:
+                _check_nodes(node, file=file)
+            data = None if node is None else loader.construct_document(node)
+        finally:
+            loader.dispose()
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
@@ -104,7 +162,20 @@ def _short_path(path, limit: int = 200) -> str:
 
 def _read_mapping(path: Path) -> dict:
     try:
-        raw = path.read_bytes()
+        info = path.stat()
+        if stat.S_ISDIR(info.st_mode):
+            raise IsADirectoryError
+        if not stat.S_ISREG(info.st_mode):
+            raise ConfigError("is not a regular file (a device, pipe or socket); expected a YAML file",
+                              file=_short_path(path))
+        if info.st_size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"is {info.st_size} bytes; a config or subject file may have at most "
+                              f"{MAX_CONFIG_BYTES} bytes", file=_short_path(path))
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_CONFIG_BYTES + 1)
+        if len(raw) > MAX_CONFIG_BYTES:
+            raise ConfigError(f"has more than {MAX_CONFIG_BYTES} bytes; a config or subject file may have "
+                              f"at most {MAX_CONFIG_BYTES} bytes", file=_short_path(path))
     except FileNotFoundError:
         raise ConfigError("file not found", file=str(path)) from None
     except IsADirectoryError:
@@ -211,8 +282,14 @@ def _path(loc: tuple, data) -> str:
     return ".".join(parts) or "(top level)"
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxdict, _REPR.maxlist, _REPR.maxtuple, _REPR.maxset = 2, 4, 4, 4, 4
+_REPR.maxstring, _REPR.maxother, _REPR.maxlong = 60, 60, 40
+
+
 def _short(value, limit: int = 60) -> str:
-    text = repr(value)
+    """A repr of at most ``limit`` characters, in time bounded whatever the size of ``value``."""
+    text = _REPR.repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -282,6 +359,24 @@ def load_subject(path: str | Path) -> SubjectConfig:
     return load_yaml(path, SubjectConfig)
 
 
+def resolve_path(path, *, file: str | None, field: str | None = None, what: str = "",
+                 shown: str | None = None) -> Path:
+    """``Path(path).resolve()``, or a :class:`ConfigError` naming ``file`` and ``field``.
+
+    A symbolic-link loop (RuntimeError before Python 3.13, OSError after), a
+    null byte or a name too long for the file system is bad input, not a crash.
+    """
+    label = f"{what} {shown or _short_path(path)} " if what else ""
+    try:
+        return Path(path).resolve()
+    except RuntimeError:
+        raise ConfigError(f"{label}is a loop of symbolic links", file=file or _short_path(path),
+                          field=field) from None
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"{label}is not a usable file name ({getattr(exc, 'strerror', None) or exc})",
+                          file=file or _short_path(path), field=field) from None
+
+
 def _inside(folder: Path, root: Path) -> bool:
     return root in folder.parents
 
@@ -297,12 +392,14 @@ class Run:
 
     @property
     def output_root(self) -> Path:
-        return (self.config_path.parent / self.config.output.root).resolve()
+        return resolve_path(self.config_path.parent / self.config.output.root, file=str(self.config_path),
+                            field="output.root", what="output root")
 
     @property
     def folder(self) -> Path:
         """``<output root>/<run name>``: never outside the output root (names have no '/')."""
-        folder = (self.output_root / self.config.name).resolve()
+        folder = resolve_path(self.output_root / self.config.name, file=str(self.config_path), field="name",
+                              what="run folder")
         if not _inside(folder, self.output_root):
             raise ConfigError(f"run folder {folder} would land outside output.root ({self.output_root}); "
                               "give a plain name", file=str(self.config_path), field="name")
@@ -311,8 +408,10 @@ class Run:
     @property
     def report_folder(self) -> Path:
         """``<reports>/<run name>``: never outside the reports folder."""
-        reports = (self.config_path.parent / self.config.output.reports).resolve()
-        folder = (reports / self.config.name).resolve()
+        reports = resolve_path(self.config_path.parent / self.config.output.reports,
+                               file=str(self.config_path), field="output.reports", what="reports folder")
+        folder = resolve_path(reports / self.config.name, file=str(self.config_path), field="name",
+                              what="report folder")
         if not _inside(folder, reports):
             raise ConfigError(f"report folder {folder} would land outside output.reports ({reports}); "
                               "give a plain name", file=str(self.config_path), field="name")
@@ -320,7 +419,8 @@ class Run:
 
     def subject_file(self, relative: str) -> Path:
         """A path named in the subject file, resolved relative to it."""
-        return (self.subject_path.parent / relative).resolve()
+        return resolve_path(self.subject_path.parent / relative, file=str(self.subject_path), field="meshes",
+                            what="mesh file")
 
     def with_config(self, config: RunConfig, subject: SubjectConfig | None = None) -> "Run":
         return Run(config, self.config_path, subject or self.subject, self.subject_path)
@@ -328,13 +428,14 @@ class Run:
 
 def load_run_config(path: str | Path) -> Run:
     """Load a run config and the subject it names (paths resolved relative to the config)."""
-    try:
-        path = Path(path).resolve()
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"is not a usable file name ({exc})", file=_short_path(path)) from None
+    path = resolve_path(path, file=None)
     config = load_yaml(path, RunConfig)
+    problem = frame_problem(config)
+    if problem:
+        raise ConfigError(problem, file=str(path), field="movement.step_deg")
+    subject_path = resolve_path(path.parent / config.subject, file=str(path), field="subject", what="subject",
+                                shown=_short(config.subject))
     try:
-        subject_path = (path.parent / config.subject).resolve()
         exists, is_file = subject_path.exists(), subject_path.is_file()
     except (OSError, ValueError) as exc:   # a null byte, a name too long for the file system
         raise ConfigError(f"subject {_short(config.subject)} is not a usable file name "

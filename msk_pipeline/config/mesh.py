@@ -57,7 +57,7 @@ class CleanMeshOptions(Model):
     footprint_edge_mm: float = Field(default=1.0, gt=0)
     speck_fraction: float = Field(default=0.01, ge=0, lt=1,
                                   description="drop components below this share of the largest's area")
-    smoothing_iterations: int = Field(default=10, ge=0)
+    smoothing_iterations: int = Field(default=10, ge=0, le=1000)
     max_hausdorff_mm: float = Field(default=1.0, gt=0)
     max_volume_change: float = Field(default=0.02, gt=0, lt=1)
     max_hausdorff_mm_by_mesh: dict[str, float] = Field(

@@ -12,6 +12,15 @@ from msk_pipeline.config.sensitivity import SensitivityConfig
 
 PathModel = Literal["torus", "via_point", "straight", "obstacle_set"]
 
+#: Most path points per line a run may ask for (frames x ``paths.arc_points``): the paths of a
+#: deltoid model (12 lines) take about 0.3 kB per line and point, about 0.6 GB at this bound.
+MAX_PATH_POINTS = 160_000
+
+
+def n_frames(start_deg: float, stop_deg: float, step_deg: float) -> int:
+    """Frames of a movement, as :func:`msk_pipeline.core.kinematics.movement_kinematics` samples it."""
+    return int(round((stop_deg - start_deg) / step_deg)) + 1
+
 
 class MovementConfig(Model):
     """A movement of the humerus about the gleno-humeral centre.
@@ -29,7 +38,7 @@ class MovementConfig(Model):
     start_deg: float = Field(default=0.0, ge=0, le=180)
     stop_deg: float = Field(default=90.0, ge=0, le=180)
     step_deg: float = Field(default=1.0, gt=0, le=45)
-    duration_s: float = Field(default=2.0, gt=0, description="time of the whole movement [s]")
+    duration_s: float = Field(default=2.0, gt=0, le=3600, description="time of the whole movement [s]")
     profile: Literal["minimum_jerk", "linear"] = "minimum_jerk"
 
     @model_validator(mode="after")
@@ -41,9 +50,11 @@ class MovementConfig(Model):
             raise ValueError("kind 'elevation' needs plane_deg")
         if self.kind != "elevation" and self.plane_deg is not None:
             raise ValueError(f"plane_deg is only for kind 'elevation', not {self.kind!r}")
-        if (self.stop_deg - self.start_deg) / self.step_deg > 100000:
-            raise ValueError("more than 100000 frames; increase step_deg")
         return self
+
+    @property
+    def n_frames(self) -> int:
+        return n_frames(self.start_deg, self.stop_deg, self.step_deg)
 
     @property
     def name(self) -> str:
@@ -93,7 +104,7 @@ class PathConfig(Model):
 
 class DynamicsConfig(Model):
     gravity_m_s2: float = Field(default=9.81, ge=0)
-    cost_exponent: float = Field(default=3.0, ge=1, description="p in sum (F/PCSA)^p (Eq. 8.1)")
+    cost_exponent: float = Field(default=3.0, ge=1, le=20, description="p in sum (F/PCSA)^p (Eq. 8.1)")
     enforce: Literal["all", "movement_axis"] = "all"
     reserve_weight: float = Field(default=1.0e6, gt=0,
                                   description="penalty per (N m)^2 of reserve torque, against a muscle cost in MPa^p")
@@ -139,3 +150,21 @@ class RunConfig(Model):
             raise ValueError("must be a plain folder name (letters, digits, '_', '.', '-'; no '/', "
                              "not '.' or '..'), so that the run folder stays inside output.root")
         return v
+
+
+def frame_problem(config: RunConfig) -> str | None:
+    """Why the movement of ``config`` has too few or too many frames (``movement.step_deg``), or None.
+
+    The polynomial moment arm needs at least ``polynomial_order + 1`` frames; the
+    paths of every frame must fit in memory (:data:`MAX_PATH_POINTS`).
+    """
+    n, order = config.movement.n_frames, config.moment_arms.polynomial_order
+    if n < order + 1:
+        return (f"the movement has {n} frame(s) from start_deg to stop_deg; moment_arms.polynomial_order "
+                f"{order} needs at least {order + 1}: lower step_deg or widen the range")
+    points = n * config.paths.arc_points
+    if points > MAX_PATH_POINTS:
+        return (f"{n} frames x paths.arc_points {config.paths.arc_points} = {points} path points per line, "
+                f"at most {MAX_PATH_POINTS} (about 0.6 GB for a deltoid model): raise step_deg or lower "
+                "arc_points")
+    return None

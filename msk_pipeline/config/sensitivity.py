@@ -194,16 +194,31 @@ class MorrisConfig(Model):
         return v
 
 
+#: Environment variable naming the Dask scheduler of ``msk sensitivity`` (like ``--scheduler``).
+SCHEDULER_ENV = "MSK_DASK_SCHEDULER"
+
+
 class ExecutionConfig(Model):
     """Where and how the evaluations run; never changes the results."""
 
     jobs: int | None = Field(default=None, description="local worker processes; null or -1: all cores, "
                                                        "1: serial in this process")
-    scheduler: str | None = Field(default=None, pattern=r"^(tcp|tls|inproc|ws|wss|ucx)://\S+$",
-                                  description="Dask distributed scheduler address, e.g. tcp://host:8786")
+    scheduler: str | None = Field(default=None, description="refused: a config may not name a Dask scheduler "
+                                  "(use `msk sensitivity --scheduler` or MSK_DASK_SCHEDULER)")
     chunk_size: int = Field(default=16, ge=1, le=100000,
                             description="evaluations per task and per file of the on-disk store")
     progress: bool = Field(default=True, description="tqdm progress bar on stderr")
+
+    @field_validator("scheduler")
+    @classmethod
+    def _no_scheduler(cls, v):
+        # the scheduler is sent pickled callables and its answers are unpickled: whoever controls
+        # it runs code here, so the address must come from the person running msk, not from a file
+        if v is not None:
+            raise ValueError("a Dask scheduler may not be named in a config (a config from an untrusted "
+                             "source could run code through it); pass `msk sensitivity --scheduler ADDRESS` "
+                             f"or set {SCHEDULER_ENV}")
+        return v
 
     @field_validator("jobs")
     @classmethod

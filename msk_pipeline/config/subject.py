@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from msk_pipeline.config.base import Model, Vec2, Vec3
 from msk_pipeline.config.mesh import MeshSubjectConfig
@@ -27,6 +27,22 @@ MAX_LENGTH_M = 2.0
 MIN_SPAN_MM = 1.0
 #: ... and stay within this distance of the frame origins (else a unit slip the other way).
 MAX_COORD_MM = 2000.0
+
+
+#: Plausible masses of an upper arm [kg] (the thesis subject: 3.05 kg).
+MASS_RANGE_KG = (0.2, 20.0)
+#: Plausible densities of arm tissues [kg/m3] (fat about 900, cortical bone about 2000).
+DENSITY_RANGE_KG_M3 = (100.0, 5000.0)
+
+
+def _plausible_density(value: float | None) -> float | None:
+    lo, hi = DENSITY_RANGE_KG_M3
+    if value is not None and value < lo:
+        raise ValueError(f"{value:g} kg/m3 is not a plausible tissue density (expected {lo:g}-{hi:g} kg/m3); "
+                         "was it given in g/cm3? Multiply by 1000")
+    if value is not None and value > hi:
+        raise ValueError(f"{value:g} kg/m3 is not a plausible tissue density (expected {lo:g}-{hi:g} kg/m3)")
+    return value
 
 
 def _plausible_metres(model, names) -> None:
@@ -71,8 +87,9 @@ class PartSpec(Model):
 
     id: str = Field(min_length=1)
     name: str = Field(min_length=1)
-    pcsa_cm2: float | None = Field(default=None, gt=0, description="Table 8.1; from the mesh if absent")
-    f_max_n: float = Field(gt=0, description="maximal force of the part, Table 8.6 [N]")
+    pcsa_cm2: float | None = Field(default=None, gt=0, le=500,
+                                   description="Table 8.1 (deltoid parts 2-7 cm2); from the mesh if absent")
+    f_max_n: float = Field(gt=0, le=50_000, description="maximal force of the part, Table 8.6 [N]")
     hill: HillSpec
     n_lines: int | None = Field(default=None, ge=1, description="override of one line per 1 cm2 of PCSA")
     lines: list[LineSpec] | None = None
@@ -97,6 +114,8 @@ class LayerSpec(Model):
     b_m: float = Field(gt=0, description="half depth (along humerus Y) [m]")
     l_m: float = Field(gt=0, description="length [m]")
     density_kg_m3: float | None = Field(default=None, gt=0)
+
+    _density = field_validator("density_kg_m3")(classmethod(lambda cls, v: _plausible_density(v)))
 
     @model_validator(mode="after")
     def _metres(self):
@@ -124,6 +143,14 @@ class SegmentSpec(Model):
         for name, layer in order[:3]:
             if layer.density_kg_m3 is None:
                 raise ValueError(f"layer {name} needs density_kg_m3")
+        from msk_pipeline.core.inertia import segment_from_layers
+
+        lo, hi = MASS_RANGE_KG
+        mass = segment_from_layers(self.skin, self.soft_tissue, self.bone, self.canal)[0].mass
+        for what, value in (("the mass of the cylinders", mass), ("mass_kg", self.mass_kg)):
+            if value is not None and not lo <= value <= hi:
+                raise ValueError(f"{what} is {value:.3g} kg, expected {lo:g}-{hi:g} kg for an upper arm: check "
+                                 "the units (densities in kg/m3, not g/cm3; lengths in m; masses in kg)")
         return self
 
 

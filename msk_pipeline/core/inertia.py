@@ -103,7 +103,7 @@ def segment_from_layers(skin, soft_tissue, bone, canal) -> tuple[Segment, pd.Dat
                      "ixx_kg_m2": i_o[0] - i_i[0], "iyy_kg_m2": i_o[1] - i_i[1],
                      "izz_kg_m2": i_o[2] - i_i[2]})
     table = pd.DataFrame(rows)
-    total = table.drop(columns="layer").sum()
+    total = table.drop(columns="layer").sum(skipna=False)   # a NaN layer is not weightless
     table = pd.concat([table, pd.DataFrame([{"layer": "total", **total.to_dict()}])],
                       ignore_index=True)
     inertia = np.diag([total["ixx_kg_m2"], total["iyy_kg_m2"], total["izz_kg_m2"]]).astype(float)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+import re
+import stat
 import tempfile
 import zipfile
 from pathlib import Path
@@ -18,50 +20,83 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from msk_pipeline.errors import MskError
+
 CSV_FLOAT_FORMAT = "%.6f"
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (temp file + fsync + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (the new directory entry reaches the disk)."""
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
     try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temp file + fsync + rename + directory fsync).
+
+    The file gets the mode a plain ``open`` would give it (0666 less the umask),
+    not the 0600 of a temporary file.  A write that fails (disk full, read-only
+    media, no permission) is an :class:`MskError` naming the file.
+    """
+    path = Path(path)
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as fh:
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+        tmp = None
+        _fsync_dir(path.parent)
+    except OSError as exc:
+        raise MskError(f"cannot write the file ({exc.strerror or exc})", file=str(path)) from exc
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
     return path
 
 
-#: Names of the temporary files of :func:`atomic_write_bytes` (``.<name>.<random>.tmp``).
-TEMP_GLOB = ".*.tmp"
+#: Names of the temporary files of :func:`atomic_write_bytes`: ``.<name>.<random>.tmp``.
+TEMP_PATTERN = re.compile(r"^\.[^/]+\.[a-z0-9_]+\.tmp$")
+#: Folders of a run folder that hold artefacts (and so may hold temporary files), besides itself.
+ARTEFACT_SUBFOLDERS = ("meshes",)
 
 
 def remove_stale_temporaries(root: str | Path) -> list[Path]:
-    """Delete temporary files that a killed writer left under ``root``; returns them.
+    """Delete temporary files that a killed writer left in ``root`` and ``root/meshes``; returns them.
 
-    Call only while holding the folder's lock (:func:`msk_pipeline.io.lock.folder_lock`),
-    when no other writer can be using them.
+    Only regular files whose name has the exact pattern of :data:`TEMP_PATTERN`
+    are deleted, in those two folders only (not below them, never through a
+    symbolic link).  Call only while holding the folder's lock
+    (:func:`msk_pipeline.io.lock.folder_lock`), when no other writer can be using them.
     """
     removed = []
     root = Path(root)
-    if not root.is_dir():
-        return removed
-    for tmp in sorted(root.rglob(TEMP_GLOB)):
-        if tmp.is_file() and not tmp.is_symlink():
-            try:
-                tmp.unlink()
-                removed.append(tmp)
-            except FileNotFoundError:
-                pass
+    for folder in (root, *(root / sub for sub in ARTEFACT_SUBFOLDERS)):
+        if folder.is_symlink() or not folder.is_dir():
+            continue
+        for tmp in sorted(folder.iterdir()):
+            if TEMP_PATTERN.match(tmp.name) and stat.S_ISREG(tmp.lstat().st_mode):
+                try:
+                    tmp.unlink()
+                    removed.append(tmp)
+                except FileNotFoundError:
+                    pass
     return removed
 
 

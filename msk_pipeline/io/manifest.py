@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,53 @@ from msk_pipeline.io.atomic import atomic_write_text, csv_bytes, npz_bytes, sha2
 
 MANIFEST_NAME = "manifest.json"
 MANIFEST_SCHEMA = 1
+
+
+def _shape_problem(data) -> str | None:
+    """Why parsed JSON is not a manifest of schema :data:`MANIFEST_SCHEMA` (a message), or None."""
+    if not isinstance(data, dict):
+        return f"manifest is not msk's (its top level is a {type(data).__name__}, expected a mapping)"
+    if data.get("schema") != MANIFEST_SCHEMA:
+        return f"manifest schema {str(data.get('schema'))[:20]} is not {MANIFEST_SCHEMA}"
+    artefacts = data.get("artefacts")
+    if not isinstance(artefacts, dict):
+        return f"manifest is not msk's ('artefacts' is a {type(artefacts).__name__}, expected a mapping)"
+    for name, entry in artefacts.items():
+        for record in (entry, entry.get("pending") if isinstance(entry, dict) else None):
+            if record is None and entry is not None:
+                continue
+            if not isinstance(record, dict) or not isinstance(record.get("sha256", ""), str) \
+                    or not isinstance(record.get("inputs") or {}, dict) \
+                    or not all(isinstance(v, str) for v in (record.get("inputs") or {}).values()) \
+                    or not isinstance(record.get("written") or {}, dict):
+                return f"manifest is not msk's (entry {name[:60]!r} is not an artefact record)"
+    return None
+
+
+def check_finite(name: str, arrays: dict, *, allow_nan: bool) -> None:
+    """Refuse to write an artefact with infinite values, or with NaN unless ``allow_nan``.
+
+    ``arrays``: column or array name -> values; non-numeric ones are skipped.  NaN
+    marks a value that does not apply (a reference without that quantity); an
+    infinite value is never a result.
+    """
+    for key, values in arrays.items():
+        a = np.asarray(values)
+        if a.dtype.kind not in "fc":
+            continue
+        bad = np.isinf(a) if allow_nan else ~np.isfinite(a)
+        if bad.any():
+            first = np.argwhere(bad)[0].tolist()
+            raise ArtefactError(f"{key} has {int(bad.sum())} non-finite value(s) (first at index {first}); "
+                                "not written: a parameter is out of range (check the dynamics and muscle "
+                                "parameters)", field=name)
+
+
+def check_artefact(name: str, data, *, finite: bool = False) -> None:
+    """:func:`check_finite` on a table (its numeric columns) or a dict of arrays."""
+    if isinstance(data, pd.DataFrame):
+        data = {c: data[c].to_numpy() for c in data.select_dtypes("number")}
+    check_finite(name, data, allow_nan=not finite)
 
 
 def config_hash(section) -> str:
@@ -61,15 +109,14 @@ class RunFolder:
         try:
             data = json.loads(self.path.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise ArtefactError(f"manifest is not valid JSON ({' '.join(str(exc).split())}); "
+            raise ArtefactError(f"manifest is not valid JSON ({' '.join(str(exc).split())[:200]}); "
                                 "rerun with --force", file=str(self.path)) from exc
-        if not isinstance(data, dict) or data.get("schema") != MANIFEST_SCHEMA \
-                or not isinstance(data.get("artefacts"), dict):
-            raise ArtefactError(
-                f"manifest schema {data.get('schema') if isinstance(data, dict) else '?'} is not "
-                f"{MANIFEST_SCHEMA}; rerun with --force",
-                file=str(self.path),
-            )
+        except RecursionError:
+            raise ArtefactError("manifest is nested too deeply to be msk's; rerun with --force",
+                                file=str(self.path)) from None
+        problem = _shape_problem(data)
+        if problem:
+            raise ArtefactError(f"{problem}; rerun with --force", file=str(self.path))
         artefacts = data["artefacts"]
         for name in [n for n, e in artefacts.items() if isinstance(e, dict) and "pending" in e]:
             entry = artefacts[name]
@@ -99,6 +146,10 @@ class RunFolder:
                     config_sha256: str | None = None) -> Path:
         """Write artefact ``name`` (a path relative to the folder) and record it."""
         target = self.root / name
+        root = self.root.resolve()
+        if target.parent.resolve() != root and root not in target.parent.resolve().parents:
+            raise ArtefactError("would be written outside the run folder (a symbolic link in it?); "
+                                "remove the link", file=str(target))
         entry = {
             "stage": stage,
             "sha256": sha256_bytes(data),
@@ -115,10 +166,14 @@ class RunFolder:
         self._save(manifest)                      # 3: make it current
         return target
 
-    def write_csv(self, name: str, df: pd.DataFrame, **kw) -> Path:
+    def write_csv(self, name: str, df: pd.DataFrame, *, finite: bool = False, **kw) -> Path:
+        """Write a table; ``finite``: refuse NaN too (infinite values are always refused)."""
+        check_artefact(name, df, finite=finite)
         return self.write_bytes(name, csv_bytes(df), **kw)
 
-    def write_npz(self, name: str, arrays: dict[str, np.ndarray], **kw) -> Path:
+    def write_npz(self, name: str, arrays: dict[str, np.ndarray], *, finite: bool = False, **kw) -> Path:
+        """Write arrays; ``finite``: refuse NaN too (infinite values are always refused)."""
+        check_artefact(name, arrays, finite=finite)
         return self.write_bytes(name, npz_bytes(arrays), **kw)
 
     def write_text(self, name: str, text: str, **kw) -> Path:
@@ -158,11 +213,22 @@ class RunFolder:
         return data
 
     def read_csv(self, name: str, **kw) -> pd.DataFrame:
-        return pd.read_csv(io.BytesIO(self.read_bytes(name, **kw)))
+        data = self.read_bytes(name, **kw)
+        try:
+            return pd.read_csv(io.BytesIO(data))
+        except (ValueError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+            raise ArtefactError(f"is not a readable CSV artefact ({' '.join(str(exc).split())[:120]}); rerun "
+                                "the stage that writes it", file=str(self.root / name)) from None
 
     def read_npz(self, name: str, **kw) -> dict[str, np.ndarray]:
-        with np.load(io.BytesIO(self.read_bytes(name, **kw)), allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
+        data = self.read_bytes(name, **kw)
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, AttributeError) as exc:
+            # e.g. a pickled object array, which is never loaded (it could run code)
+            raise ArtefactError(f"is not a plain NPZ artefact ({' '.join(str(exc).split())[:120]}); rerun the "
+                                "stage that writes it", file=str(self.root / name)) from None
 
     def hash_of(self, name: str) -> str:
         entry = self.entry(name)

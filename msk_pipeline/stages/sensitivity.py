@@ -17,6 +17,7 @@ Evaluations are streamed to a chunked store in ``<run folder>/sensitivity_store`
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -26,7 +27,7 @@ import pandas as pd
 
 from msk_pipeline import __version__
 from msk_pipeline.config.load import Run
-from msk_pipeline.config.sensitivity import SensitivityConfig
+from msk_pipeline.config.sensitivity import SCHEDULER_ENV, SensitivityConfig
 from msk_pipeline.errors import MskError
 from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.sensitivity import global_analysis as ga
@@ -207,7 +208,8 @@ def run_sensitivity(run: Run, *, jobs: int | None = None, scheduler: Any = None,
     ----------
     jobs : local worker processes (default: ``sensitivity.execution.jobs``, i.e. all cores).
     scheduler : Dask scheduler address ``tcp://HOST:PORT`` (or a ``distributed.Client``);
-        default ``sensitivity.execution.scheduler``.
+        default: the environment variable ``MSK_DASK_SCHEDULER`` (never the config: see
+        :class:`~msk_pipeline.config.sensitivity.ExecutionConfig`).
     resume : reuse the complete chunks of an interrupted run with the same inputs.
     progress : progress bar (default: ``sensitivity.execution.progress``, on a terminal only).
     evaluator : ``run -> result`` with ``.forces`` (default: ``simulate_in_memory``).
@@ -223,7 +225,7 @@ def run_sensitivity(run: Run, *, jobs: int | None = None, scheduler: Any = None,
     run = run.with_config(run.config, tables_subject(run))
     ex = cfg.execution
     jobs = ex.jobs if jobs is None else jobs
-    scheduler = ex.scheduler if scheduler is None else scheduler
+    scheduler = (os.environ.get(SCHEDULER_ENV) or None) if scheduler is None else scheduler
     progress = ex.progress if progress is None else progress
     studies = plan_studies(run, cfg, evaluator=evaluator)
 
