@@ -44,6 +44,25 @@ UNIT_TO_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 MESH_TYPES = ("stl", "obj", "ply")
 
 
+def check_stl_size(path: Path, label: str) -> None:
+    """Refuse a binary STL shorter than its header says (a truncated download or copy).
+
+    A binary STL is an 80-byte header, a triangle count and 50 bytes per
+    triangle; a file of another size that does not start with ``solid`` is
+    neither binary nor ASCII STL.
+    """
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        head = fh.read(84)
+    n = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
+    if n >= 0 and size == 84 + 50 * n or head.lstrip().lower().startswith(b"solid"):
+        return
+    expected = f"the header announces {n} triangles ({84 + 50 * n} bytes)" if n >= 0 else \
+        "a binary STL has at least 84 bytes"
+    raise MeshError(f"is not a complete STL file: {expected}, the file has {size} bytes (truncated?)",
+                    file=label, field="mesh")
+
+
 def _raw_arrays(source, file_type: str, label: str) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and faces as stored, without any processing by trimesh."""
     try:
@@ -140,6 +159,8 @@ def load_mesh(path: str | Path, *, unit: str = "mm", name: str | None = None,
                         file=label, field="mesh")
     if path.stat().st_size == 0:
         raise MeshError("file is empty (0 bytes)", file=label, field="mesh")
+    if file_type == "stl":
+        check_stl_size(path, label)
     vertices, faces = _raw_arrays(str(path), file_type, label)
     validate_arrays(vertices, faces, label=label)
     vertices = vertices * UNIT_TO_MM[unit]

@@ -69,6 +69,9 @@ SLIVER_FACTOR = 0.05
 #: Edges longer than this many target edges are split (step 7).
 MAX_EDGE_FACTOR = 1.5
 
+#: Most faces a clean mesh may need (area / edge^2, before any work): about 1 GB in the repair.
+MAX_FACES = 2_000_000
+
 
 def _mesh(vertices, faces) -> trimesh.Trimesh:
     m = trimesh.Trimesh(vertices=np.asarray(vertices, dtype=np.float64),
@@ -328,7 +331,8 @@ def _resample_and_check(m, reference, *, ref_volume, target_edge_mm, closed, opt
 
 def clean_mesh(mesh: trimesh.Trimesh, *, target_edge_mm: float, closed: bool = True,
                options: CleanMeshOptions | None = None, name: str | None = None,
-               file: str | None = None, seed: int = 0) -> tuple[trimesh.Trimesh, dict]:
+               file: str | None = None, seed: int = 0, edge_field: str = "target_edge_mm"
+               ) -> tuple[trimesh.Trimesh, dict]:
     """Clean a raw mesh (mm) and return the clean mesh and a log of what was done.
 
     Parameters
@@ -342,6 +346,7 @@ def clean_mesh(mesh: trimesh.Trimesh, *, target_edge_mm: float, closed: bool = T
         :class:`~msk_pipeline.config.mesh.CleanMeshOptions`).
     name, file : how the mesh is named in errors (default ``mesh.metadata``).
     seed : seed of the surface sampling of the Hausdorff check.
+    edge_field : how the target edge is named in errors (the config field it comes from).
 
     Returns
     -------
@@ -352,13 +357,19 @@ def clean_mesh(mesh: trimesh.Trimesh, *, target_edge_mm: float, closed: bool = T
 
     Raises
     ------
-    MeshError naming the mesh and the check that failed.
+    MeshError naming the mesh and the check that failed, or, before any work, when
+    the target edge would need more than :data:`MAX_FACES` faces (a unit slip).
     """
     options = options or CleanMeshOptions()
     name = name or mesh.metadata.get("name") or "mesh"
     file = file or mesh.metadata.get("file")
     if not (target_edge_mm > 0 and np.isfinite(target_edge_mm)):
         raise MeshError(f"target edge {target_edge_mm!r} mm must be positive", file=file, field=f"mesh {name}")
+    estimate = target_face_count(float(mesh.area), target_edge_mm)
+    if estimate > MAX_FACES:
+        raise MeshError(f"its {mesh.area:.4g} mm2 surface at {edge_field} = {target_edge_mm:g} mm needs about "
+                        f"{estimate:.3g} faces, at most {MAX_FACES}: raise {edge_field} or check the unit of "
+                        "the mesh (meshes.unit)", file=file, field=f"mesh {name}")
     steps: dict = {}
     before = mesh_metrics(mesh)
 
