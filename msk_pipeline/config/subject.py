@@ -94,6 +94,15 @@ class PartSpec(Model):
     n_lines: int | None = Field(default=None, ge=1, description="override of one line per 1 cm2 of PCSA")
     lines: list[LineSpec] | None = None
 
+    @field_validator("pcsa_cm2", "f_max_n")
+    @classmethod
+    def _not_vanishing(cls, v, info):
+        floor = {"pcsa_cm2": (0.01, "cm2"), "f_max_n": (1.0, "N")}[info.field_name]
+        if v is not None and v < floor[0]:
+            raise ValueError(f"{v:g} {floor[1]} is not a plausible muscle part (expected at least {floor[0]:g} "
+                             f"{floor[1]}); check the unit (the key name fixes it)")
+        return v
+
     @model_validator(mode="after")
     def _lines_non_empty(self):
         if self.lines is not None and len(self.lines) == 0:

@@ -48,14 +48,15 @@ def check_stl_size(path: Path, label: str) -> None:
     """Refuse a binary STL shorter than its header says (a truncated download or copy).
 
     A binary STL is an 80-byte header, a triangle count and 50 bytes per
-    triangle; a file of another size that does not start with ``solid`` is
-    neither binary nor ASCII STL.
+    triangle; a binary file of another size (not text, not starting with
+    ``solid``) is a cut binary STL.
     """
     size = path.stat().st_size
     with open(path, "rb") as fh:
-        head = fh.read(84)
-    n = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
-    if n >= 0 and size == 84 + 50 * n or head.lstrip().lower().startswith(b"solid"):
+        head = fh.read(1024)
+    n = int.from_bytes(head[80:84], "little") if len(head) >= 84 else -1
+    text = not any(b < 9 or 13 < b < 32 for b in head)     # not binary: left to the STL reader
+    if n >= 0 and size == 84 + 50 * n or text or head.lstrip().lower().startswith(b"solid"):
         return
     expected = f"the header announces {n} triangles ({84 + 50 * n} bytes)" if n >= 0 else \
         "a binary STL has at least 84 bytes"
