@@ -72,6 +72,12 @@ class _RunLogHandler(logging.FileHandler):
     def handleError(self, record):  # noqa: N802 (logging's name)
         self.broken = True
 
+    def close(self):
+        try:
+            super().close()
+        except OSError:      # the last flush on a full disk
+            self.broken = True
+
 
 def _file_logging(folder: Path) -> logging.Handler | None:
     """Append this run's messages, command line and versions to ``<run folder>/msk.log``.
