@@ -19,6 +19,7 @@ from pydantic import Field, field_validator, model_validator
 
 from msk_pipeline.config.base import Model, Vec2, Vec3
 from msk_pipeline.config.mesh import MeshSubjectConfig
+from msk_pipeline.errors import MskError
 
 
 #: Lengths in metres above this are taken for a unit slip (a value in mm under an ``_m`` key).
@@ -155,7 +156,10 @@ class SegmentSpec(Model):
         from msk_pipeline.core.inertia import segment_from_layers
 
         lo, hi = MASS_RANGE_KG
-        mass = segment_from_layers(self.skin, self.soft_tissue, self.bone, self.canal)[0].mass
+        try:
+            mass = segment_from_layers(self.skin, self.soft_tissue, self.bone, self.canal)[0].mass
+        except MskError as exc:
+            raise ValueError(exc.message) from None
         for what, value in (("the mass of the cylinders", mass), ("mass_kg", self.mass_kg)):
             if value is not None and not lo <= value <= hi:
                 raise ValueError(f"{what} is {value:.3g} kg, expected {lo:g}-{hi:g} kg for an upper arm: check "
