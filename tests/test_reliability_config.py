@@ -132,10 +132,11 @@ def _part(d):
     (lambda d: _part(d).update(f_max_n=1e308), "f_max_n: Input should be less than or equal to 50000"),
     (lambda d: _part(d).update(pcsa_cm2=1e308), "pcsa_cm2: Input should be less than or equal to 500"),
     (lambda d: d["segment"]["skin"].update(density_kg_m3=1e308),
-     "segment.skin.density_kg_m3: 1e+308 kg/m3 is not a plausible tissue density"),
+     "segment.skin.density_kg_m3: not a plausible tissue density (expected 100-5000 kg/m3) (got 1e+308)"),
     (lambda d: [d["segment"][k].update(density_kg_m3=v) for k, v in
                 (("skin", 0.94), ("soft_tissue", 1.0), ("bone", 1.9))],
-     "0.94 kg/m3 is not a plausible tissue density (expected 100-5000 kg/m3); was it given in g/cm3?"),
+     "density_kg_m3: not a plausible tissue density (expected 100-5000 kg/m3); was it given in g/cm3? "
+     "Multiply by 1000 (got 0.94)"),
     (lambda d: d["segment"].update(mass_kg=3050),
      "segment: mass_kg is 3.05e+03 kg, expected 0.2-20 kg for an upper arm"),
 ])
@@ -146,9 +147,10 @@ def test_subject_parameters_out_of_range_are_refused(tmp_path, change, words):
 
 
 @pytest.mark.parametrize("change, words", [
-    (lambda d: _part(d).update(f_max_n=1e-308), "f_max_n: 1e-308 N is not a plausible muscle part (expected "
-                                                "at least 1 N)"),
-    (lambda d: _part(d).update(pcsa_cm2=1e-308), "pcsa_cm2: 1e-308 cm2 is not a plausible muscle part"),
+    (lambda d: _part(d).update(f_max_n=1e-308), "f_max_n: not plausible for a muscle part (expected at least "
+                                                "1 N)"),
+    (lambda d: _part(d).update(pcsa_cm2=1e-308), "pcsa_cm2: not plausible for a muscle part (expected at "
+                                                 "least 0.01 cm2)"),
 ])
 def test_vanishing_muscle_parameters_are_refused(tmp_path, change, words):
     subject = copy_subject(tmp_path, mutate=change)

@@ -39,10 +39,10 @@ DENSITY_RANGE_KG_M3 = (100.0, 5000.0)
 def _plausible_density(value: float | None) -> float | None:
     lo, hi = DENSITY_RANGE_KG_M3
     if value is not None and value < lo:
-        raise ValueError(f"{value:g} kg/m3 is not a plausible tissue density (expected {lo:g}-{hi:g} kg/m3); "
-                         "was it given in g/cm3? Multiply by 1000")
+        raise ValueError(f"not a plausible tissue density (expected {lo:g}-{hi:g} kg/m3); was it given in "
+                         "g/cm3? Multiply by 1000")
     if value is not None and value > hi:
-        raise ValueError(f"{value:g} kg/m3 is not a plausible tissue density (expected {lo:g}-{hi:g} kg/m3)")
+        raise ValueError(f"not a plausible tissue density (expected {lo:g}-{hi:g} kg/m3)")
     return value
 
 
@@ -100,8 +100,8 @@ class PartSpec(Model):
     def _not_vanishing(cls, v, info):
         floor = {"pcsa_cm2": (0.01, "cm2"), "f_max_n": (1.0, "N")}[info.field_name]
         if v is not None and v < floor[0]:
-            raise ValueError(f"{v:g} {floor[1]} is not a plausible muscle part (expected at least {floor[0]:g} "
-                             f"{floor[1]}); check the unit (the key name fixes it)")
+            raise ValueError(f"not plausible for a muscle part (expected at least {floor[0]:g} {floor[1]}); "
+                             "check the unit (the key name fixes it)")
         return v
 
     @model_validator(mode="after")

@@ -68,6 +68,9 @@ def _raw_arrays(source, file_type: str, label: str) -> tuple[np.ndarray, np.ndar
     """Vertices and faces as stored, without any processing by trimesh."""
     try:
         loaded = trimesh.load(source, file_type=file_type, process=False, force=None)
+    except ImportError:   # trimesh reaches for a text-encoding detector on bytes that are not UTF-8
+        raise MeshError(f"cannot read {file_type.upper()} file (it is not UTF-8 text: a binary or damaged "
+                        "file?)", file=label, field="mesh") from None
     except Exception as exc:  # trimesh raises many types for unreadable files
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise MeshError(f"cannot read {file_type.upper()} file ({reason[:200]})",
