@@ -13,8 +13,9 @@ from msk_pipeline.config.load import MAX_CONFIG_BYTES, MAX_YAML_NODES
 from tests.reliability import assert_one_line_error, invoke, snapshot
 from tests.test_cli import copy_subject, run_config, write_run
 
-BOMB = "\n".join([f"{k}: &{k} [" + ", ".join([f"*{prev}"] * 9) + "]"
-                  for prev, k in zip("abcdefgh", "bcdefghi")])
+#: nine levels of nine-fold aliases under a known key: 9**9 values once expanded, ~400 bytes
+BOMB = "name: x\nsubject: s.yaml\nmovement:\n  - &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n" + "".join(
+    f"  - &{k} [" + ", ".join([f"*{prev}"] * 9) + "]\n" for prev, k in zip("abcdefgh", "bcdefghi"))
 
 
 def _refused(tmp_path, cfg, *words, args=("simulate",)):
@@ -26,9 +27,8 @@ def _refused(tmp_path, cfg, *words, args=("simulate",)):
 
 # -- High 4: alias bomb ---------------------------------------------------------------------------
 def test_an_alias_bomb_is_refused_quickly(tmp_path):
-    text = "a: &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n" + BOMB + "\nname: x\n"
-    assert len(text) < 600
-    cfg = write_run(tmp_path, text=text)
+    assert len(BOMB) < 600
+    cfg = write_run(tmp_path, text=BOMB)
     t0 = time.perf_counter()
     _refused(tmp_path, cfg, str(cfg), f"YAML holds more than {MAX_YAML_NODES} values once its aliases "
                                       "are expanded")
