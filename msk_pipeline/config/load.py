@@ -106,14 +106,14 @@ def _check_nodes(root: yaml.Node, *, file: str) -> None:
                 raise ConfigError(f"{where(node)}{node.value!r} is a YAML 1.1 sexagesimal number (read as "
                                   "base 60); write a plain decimal number", file=file)
             return 1
-        total = 1
-        children = node.value if isinstance(node, yaml.SequenceNode) else \
-            [n for pair in node.value for n in pair]
+        children = node.value
         if isinstance(node, yaml.MappingNode):
-            for key_node, _ in node.value:
-                if key_node.tag == _MERGE_TAG:
-                    raise ConfigError(f"{where(key_node)}YAML merge keys ('<<') are not supported; "
-                                      "write the keys out", file=file)
+            merge = next((k for k, _ in node.value if k.tag == _MERGE_TAG), None)
+            if merge is not None:
+                raise ConfigError(f"{where(merge)}YAML merge keys ('<<') are not supported; write the keys out",
+                                  file=file)
+            children = [n for pair in node.value for n in pair]
+        total = 1
         for child in children:
             total += size(child)
             if total > MAX_YAML_NODES:

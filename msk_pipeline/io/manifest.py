@@ -27,6 +27,15 @@ MANIFEST_NAME = "manifest.json"
 MANIFEST_SCHEMA = 1
 
 
+def _is_record(record) -> bool:
+    """True for a manifest entry of the expected shape (hash a string, inputs a mapping of strings)."""
+    if not isinstance(record, dict):
+        return False
+    inputs = record.get("inputs") or {}
+    return isinstance(record.get("sha256", ""), str) and isinstance(inputs, dict) \
+        and all(isinstance(v, str) for v in inputs.values()) and isinstance(record.get("written") or {}, dict)
+
+
 def _shape_problem(data) -> str | None:
     """Why parsed JSON is not a manifest of schema :data:`MANIFEST_SCHEMA` (a message), or None."""
     if not isinstance(data, dict):
@@ -37,14 +46,8 @@ def _shape_problem(data) -> str | None:
     if not isinstance(artefacts, dict):
         return f"manifest is not msk's ('artefacts' is a {type(artefacts).__name__}, expected a mapping)"
     for name, entry in artefacts.items():
-        for record in (entry, entry.get("pending") if isinstance(entry, dict) else None):
-            if record is None and entry is not None:
-                continue
-            if not isinstance(record, dict) or not isinstance(record.get("sha256", ""), str) \
-                    or not isinstance(record.get("inputs") or {}, dict) \
-                    or not all(isinstance(v, str) for v in (record.get("inputs") or {}).values()) \
-                    or not isinstance(record.get("written") or {}, dict):
-                return f"manifest is not msk's (entry {name[:60]!r} is not an artefact record)"
+        if not _is_record(entry) or ("pending" in entry and not _is_record(entry["pending"])):
+            return f"manifest is not msk's (entry {name[:60]!r} is not an artefact record)"
     return None
 
 
@@ -146,8 +149,8 @@ class RunFolder:
                     config_sha256: str | None = None) -> Path:
         """Write artefact ``name`` (a path relative to the folder) and record it."""
         target = self.root / name
-        root = self.root.resolve()
-        if target.parent.resolve() != root and root not in target.parent.resolve().parents:
+        root, parent = self.root.resolve(), target.parent.resolve()
+        if parent != root and root not in parent.parents:
             raise ArtefactError("would be written outside the run folder (a symbolic link in it?); "
                                 "remove the link", file=str(target))
         entry = {
