@@ -125,6 +125,18 @@ def test_an_edited_raw_mesh_is_seen_from_any_directory(cleaned, tmp_path, monkey
 
 
 @pytest.mark.slow
+def test_msk_run_from_another_directory_reruns_clean_mesh_after_an_edit(cleaned, tmp_path, monkeypatch):
+    run = _copy(cleaned, tmp_path)
+    monkeypatch.chdir(tmp_path)                       # the "checkout root": not the subject's folder
+    res = invoke("run", run.config_path)              # the capsules have no attachment areas:
+    assert "clean-mesh: up to date" in res.stderr     # attachments fails after clean-mesh
+    (tmp_path / "c" / "subject" / "humerus.ply").write_bytes(mesh_bytes(capsule(310, 12)))
+    res = invoke("run", run.config_path)
+    assert "clean-mesh: wrote 7 artefact(s)" in res.stderr, res.stderr
+    assert "internal error" not in res.output
+
+
+@pytest.mark.slow
 def test_a_missing_raw_mesh_means_stale_and_the_stage_names_it(cleaned, tmp_path, monkeypatch):
     run = _copy(cleaned, tmp_path)
     monkeypatch.chdir(tmp_path)
