@@ -116,7 +116,8 @@ def test_a_frame_count_beyond_the_memory_bound_is_refused(tmp_path):
 
 # -- Medium 2 (config side) and Low: parameters far out of range ---------------------------------------
 @pytest.mark.parametrize("section, words", [
-    ({"dynamics": {"cost_exponent": 1e308}}, "dynamics.cost_exponent: Input should be less than or equal to 20"),
+    ({"dynamics": {"cost_exponent": 1e308}}, "dynamics.cost_exponent: must be at most 20 (got 1e+308): the "
+                                             "cost (F/PCSA)^p overflows for larger exponents"),
     ({"movement": {"kind": "abduction", "duration_s": 1e308}},
      "movement.duration_s: Input should be less than or equal to 3600"),
 ])

@@ -36,7 +36,7 @@ from typing import TypeVar
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from msk_pipeline.config.run import RunConfig, frame_problem
+from msk_pipeline.config.run import RunConfig, run_problem
 from msk_pipeline.config.subject import SubjectConfig
 from msk_pipeline.errors import ConfigError
 
@@ -430,9 +430,9 @@ def load_run_config(path: str | Path) -> Run:
     """Load a run config and the subject it names (paths resolved relative to the config)."""
     path = resolve_path(path, file=None)
     config = load_yaml(path, RunConfig)
-    problem = frame_problem(config)
+    problem = run_problem(config)
     if problem:
-        raise ConfigError(problem, file=str(path), field="movement.step_deg")
+        raise ConfigError(problem[1], file=str(path), field=problem[0])
     subject_path = resolve_path(path.parent / config.subject, file=str(path), field="subject", what="subject",
                                 shown=_short(config.subject))
     try:

@@ -12,15 +12,6 @@ from msk_pipeline.config.sensitivity import SensitivityConfig
 
 PathModel = Literal["torus", "via_point", "straight", "obstacle_set"]
 
-#: Most path points per line a run may ask for (frames x ``paths.arc_points``): the paths of a
-#: deltoid model (12 lines) take about 0.3 kB per line and point, about 0.6 GB at this bound.
-MAX_PATH_POINTS = 160_000
-
-
-def n_frames(start_deg: float, stop_deg: float, step_deg: float) -> int:
-    """Frames of a movement, as :func:`msk_pipeline.core.kinematics.movement_kinematics` samples it."""
-    return int(round((stop_deg - start_deg) / step_deg)) + 1
-
 
 class MovementConfig(Model):
     """A movement of the humerus about the gleno-humeral centre.
@@ -104,7 +95,7 @@ class PathConfig(Model):
 
 class DynamicsConfig(Model):
     gravity_m_s2: float = Field(default=9.81, ge=0)
-    cost_exponent: float = Field(default=3.0, ge=1, le=20, description="p in sum (F/PCSA)^p (Eq. 8.1)")
+    cost_exponent: float = Field(default=3.0, ge=1, description="p in sum (F/PCSA)^p (Eq. 8.1)")
     enforce: Literal["all", "movement_axis"] = "all"
     reserve_weight: float = Field(default=1.0e6, gt=0,
                                   description="penalty per (N m)^2 of reserve torque, against a muscle cost in MPa^p")
@@ -152,19 +143,37 @@ class RunConfig(Model):
         return v
 
 
-def frame_problem(config: RunConfig) -> str | None:
-    """Why the movement of ``config`` has too few or too many frames (``movement.step_deg``), or None.
+#: Most path points per line a run may ask for (frames x ``paths.arc_points``): the paths of a
+#: deltoid model (12 lines) take about 0.3 kB per line and point, about 0.6 GB at this bound.
+MAX_PATH_POINTS = 160_000
+#: Largest cost exponent p of the static optimisation (Eq. 8.1).
+MAX_COST_EXPONENT = 20.0
+
+
+def n_frames(start_deg: float, stop_deg: float, step_deg: float) -> int:
+    """Frames of a movement, as :func:`msk_pipeline.core.kinematics.movement_kinematics` samples it."""
+    return int(round((stop_deg - start_deg) / step_deg)) + 1
+
+
+def run_problem(config: RunConfig) -> tuple[str, str] | None:
+    """(field, why) when a run config is valid field by field but cannot run, else None.
 
     The polynomial moment arm needs at least ``polynomial_order + 1`` frames; the
-    paths of every frame must fit in memory (:data:`MAX_PATH_POINTS`).
+    paths of every frame must fit in memory (:data:`MAX_PATH_POINTS`); the cost
+    ``sum (F/PCSA)^p`` overflows a float for exponents above :data:`MAX_COST_EXPONENT`.
     """
     n, order = config.movement.n_frames, config.moment_arms.polynomial_order
     if n < order + 1:
-        return (f"the movement has {n} frame(s) from start_deg to stop_deg; moment_arms.polynomial_order "
-                f"{order} needs at least {order + 1}: lower step_deg or widen the range")
+        return "movement.step_deg", (f"the movement has {n} frame(s) from start_deg to stop_deg; "
+                                     f"moment_arms.polynomial_order {order} needs at least {order + 1}: "
+                                     "lower step_deg or widen the range")
     points = n * config.paths.arc_points
     if points > MAX_PATH_POINTS:
-        return (f"{n} frames x paths.arc_points {config.paths.arc_points} = {points} path points per line, "
-                f"at most {MAX_PATH_POINTS} (about 0.6 GB for a deltoid model): raise step_deg or lower "
-                "arc_points")
+        return "movement.step_deg", (f"{n} frames x paths.arc_points {config.paths.arc_points} = {points} path "
+                                     f"points per line, at most {MAX_PATH_POINTS} (about 0.6 GB for a deltoid "
+                                     "model): raise step_deg or lower arc_points")
+    p = config.dynamics.cost_exponent
+    if p > MAX_COST_EXPONENT:
+        return "dynamics.cost_exponent", (f"must be at most {MAX_COST_EXPONENT:g} (got {p:g}): the cost "
+                                          "(F/PCSA)^p overflows for larger exponents")
     return None

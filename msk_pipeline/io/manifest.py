@@ -70,11 +70,16 @@ def check_finite(name: str, arrays: dict, *, allow_nan: bool) -> None:
                                 "parameters)", field=name)
 
 
-def check_artefact(name: str, data, *, finite: bool = False) -> None:
-    """:func:`check_finite` on a table (its numeric columns) or a dict of arrays."""
+#: Tables that may hold no NaN either (elsewhere NaN marks a value that does not apply).
+FINITE_TABLES = ("lengths.csv", "simulation.csv", "moment_arms.csv")
+
+
+def check_artefact(name: str, data) -> None:
+    """:func:`check_finite` on a table (its numeric columns) or a dict of arrays about to be written
+    as artefact ``name``: no infinite value anywhere, no NaN in :data:`FINITE_TABLES`."""
     if isinstance(data, pd.DataFrame):
         data = {c: data[c].to_numpy() for c in data.select_dtypes("number")}
-    check_finite(name, data, allow_nan=not finite)
+    check_finite(name, data, allow_nan=name not in FINITE_TABLES)
 
 
 def config_hash(section) -> str:
@@ -169,14 +174,14 @@ class RunFolder:
         self._save(manifest)                      # 3: make it current
         return target
 
-    def write_csv(self, name: str, df: pd.DataFrame, *, finite: bool = False, **kw) -> Path:
-        """Write a table; ``finite``: refuse NaN too (infinite values are always refused)."""
-        check_artefact(name, df, finite=finite)
+    def write_csv(self, name: str, df: pd.DataFrame, **kw) -> Path:
+        """Write a table (refused with non-finite values: :func:`check_artefact`)."""
+        check_artefact(name, df)
         return self.write_bytes(name, csv_bytes(df), **kw)
 
-    def write_npz(self, name: str, arrays: dict[str, np.ndarray], *, finite: bool = False, **kw) -> Path:
-        """Write arrays; ``finite``: refuse NaN too (infinite values are always refused)."""
-        check_artefact(name, arrays, finite=finite)
+    def write_npz(self, name: str, arrays: dict[str, np.ndarray], **kw) -> Path:
+        """Write arrays (refused with infinite values: :func:`check_artefact`)."""
+        check_artefact(name, arrays)
         return self.write_bytes(name, npz_bytes(arrays), **kw)
 
     def write_text(self, name: str, text: str, **kw) -> Path:

@@ -48,4 +48,4 @@ def run_moment_arms(run: Run) -> list:
     cfg = config_hash({"movement": c.movement.model_dump(), "paths": c.paths.model_dump(),
                        "moment_arms": c.moment_arms.model_dump()})
     return [folder.write_csv("moment_arms.csv", table, stage=STAGE,
-                             inputs={"paths.npz": folder.hash_of("paths.npz")}, config_sha256=cfg, finite=True)]
+                             inputs={"paths.npz": folder.hash_of("paths.npz")}, config_sha256=cfg)]

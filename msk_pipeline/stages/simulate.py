@@ -20,7 +20,7 @@ from msk_pipeline.core.moment_arms import virtual_work_moments
 from msk_pipeline.core.paths import PathResult, compute_paths
 from msk_pipeline.core.torus import FLAG_INSIDE, FLAG_ON_AXIS
 from msk_pipeline.errors import Diagnostics
-from msk_pipeline.io.manifest import RunFolder, check_artefact, config_hash
+from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.stages.model_build import build_model, segment_of
 
 STAGE = "simulate"
@@ -245,8 +245,6 @@ def run_simulate(run: Run) -> tuple[list, Diagnostics]:
     tables = simulation_tables(result)
     folder = RunFolder(run.folder)
     kw = {"stage": STAGE, "inputs": input_hashes(run), "config_sha256": stage_config_hash(run)}
-    for name, table in tables.items():    # all checked before any is written: no mixed set
-        check_artefact(name, table, finite=name in ("lengths.csv", "simulation.csv"))
     written = []
     for name, table in tables.items():
         if name.endswith(".npz"):
