@@ -17,7 +17,7 @@ from msk_pipeline.config.load import load_run_config
 from msk_pipeline.io.atomic import atomic_write_bytes
 from msk_pipeline.io.manifest import RunFolder
 from msk_pipeline.pipeline import STAGE_BY_NAME, is_fresh
-from tests.reliability import assert_one_line_error, capsule, capsule_run, invoke, mesh_bytes, snapshot
+from tests.reliability import assert_one_line_error, capsule, capsule_run, invoke, mesh_bytes
 from tests.test_cli import run_config, write_run
 
 VALIDATE_FILES = ("validation.csv", "path_model_differences.csv", "anatomy_envelope.csv")
@@ -150,10 +150,10 @@ def test_an_error_of_the_core_names_the_config_and_the_subject(tmp_path, monkeyp
     import msk_pipeline.stages.simulate as simulate
     from msk_pipeline.errors import MskError
 
-    def failing(run, with_points=False):
+    def failing(run):      # what the core raises for a required moment it cannot compute
         raise MskError("non-finite value at index [0, 0]", field="required_moment")
 
-    monkeypatch.setattr(simulate, "simulate_in_memory", failing)
+    monkeypatch.setattr(simulate, "run_simulate", failing)
     cfg = write_run(tmp_path)
     subject = load_run_config(cfg).subject_path
     assert_one_line_error(invoke("simulate", cfg), f"{cfg} (subject {subject}): required_moment: non-finite")
@@ -181,12 +181,11 @@ def test_a_table_with_nan_forces_is_not_written(tmp_path, monkeypatch):
 
     monkeypatch.setattr(simulate, "simulation_tables", with_nan)
     cfg = write_run(tmp_path)
-    before = snapshot(tmp_path)
     assert_one_line_error(invoke("simulate", cfg), str(cfg), "simulation.csv: force_n has 1 non-finite value(s)",
                           "not written")
-    after = snapshot(tmp_path)
-    written = [p for p in set(after) - set(before) if p.endswith((".csv", ".npz"))]
-    assert written == []
+    folder = tmp_path / "processed" / "t"
+    assert not (folder / "simulation.csv").exists()
+    assert not is_fresh(load_run_config(cfg), STAGE_BY_NAME["simulate"])     # the stage reruns
 
 
 def test_an_infinite_value_is_refused_in_any_table(tmp_path):
