@@ -73,7 +73,8 @@ def force_jumps(angles_deg: np.ndarray, forces_n: np.ndarray, line_ids, *, needs
 def plausibility_warnings(table) -> list[str]:
     """One line per kind (and cause) of the rows of plausibility.csv, naming lines and angles."""
     lines = []
-    for (kind, cause), rows in table.fillna({"cause": ""}).groupby(["kind", "cause"], sort=True):
+    table = table.assign(cause=table["cause"].astype(object).where(table["cause"].notna(), "").astype(str))
+    for (kind, cause), rows in table.groupby(["kind", "cause"], sort=True):
         if kind == "force_jump":
             where = ", ".join(f"{r.line_id} {r.first_angle_deg:g}-{r.last_angle_deg:g}" for r in rows.itertuples())
             why = {"prime_mover_crossing": "next to a prime mover's torus-plane crossing",
