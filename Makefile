@@ -9,14 +9,14 @@ THESIS := thesis_abduction thesis_flexion thesis_abduction_literal thesis_flexio
           thesis_abduction_axis thesis_flexion_axis
 PYTEST_ARGS ?= -n 2
 
-.PHONY: all setup run test bench reproduce synth browser docs clean
+.PHONY: all setup run test test-fast lint bench reproduce synth browser docs clean
 
 all: run
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test,dask,mujoco]"
+	$(BIN)/python -m pip install --quiet -e ".[test,lint,dask,mujoco]"
 	touch $(STAMP)
 
 setup: $(STAMP)
@@ -36,6 +36,16 @@ run: $(STAMP) $(SYNTH)
 ## The test suite (what CI runs).
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
+
+## The quick suite while editing: no slow tests, none that need ../shared (under ~2 minutes on 2 cores).
+FAST_MARKERS ?= not slow and not shared and not browser
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q $(PYTEST_ARGS) -m "$(FAST_MARKERS)"
+
+## Lint and type checks (what CI runs before the tests; configuration in pyproject.toml).
+lint: $(STAMP)
+	$(BIN)/ruff check msk_pipeline tests scripts benchmarks
+	$(BIN)/mypy msk_pipeline
 
 ## Headless Chromium for the report test (Debian package; skipped by the test when absent).
 browser:

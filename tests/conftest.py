@@ -1,4 +1,4 @@
-"""Shared fixtures: the repository root, ../shared (optional) and the thesis model."""
+"""Shared fixtures (the repository root, ../shared (optional), the thesis model) and the slow marks."""
 
 from __future__ import annotations
 
@@ -9,6 +9,38 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared"
 CONFIGS = ROOT / "configs"
+
+
+#: Tests that take more than about 5 s on two busy cores (``pytest --durations``) and are marked
+#: ``slow`` here, so that ``make test-fast`` (``-m "not slow and not shared and not browser"``)
+#: stays under two minutes; ``make test`` runs them all.  Modules whose fixtures run stages on
+#: meshes, tests that use such a fixture, and single tests (name without parameters, or with
+#: its parameter id).  The mark belongs in the module: move it there when the module is edited.
+SLOW_MODULES = {"test_report.py", "test_crossings_run.py", "test_clean_mesh.py", "test_synth.py",
+                "test_fuzz_config.py", "test_sensitivity_execution.py"}
+SLOW_FIXTURES = {"toy_run", "synthetic_round_trip"}
+SLOW_TESTS = {
+    "test_path_registry.py": {"test_every_core_module_imports_alone"},
+    "test_sensitivity_global.py": {"test_global_stage_on_the_toy"},
+    "test_artefact_integrity.py": {"test_sigkill_during_writes_leaves_previous_or_new_complete_artefacts"},
+    "test_determinism.py": {"test_separate_processes_with_other_hash_seed_cwd_locale_and_threads_agree"},
+    "test_continuity.py": {"bundled", "bodyparts3d"},        # the subjects built from meshes
+    "test_figure_catalogue.py": {"test_each_input_adds_the_figures_that_need_it"},
+    "test_reliability_mesh.py": {"test_a_muscle_smaller_than_two_edges_is_refused",
+                                 "test_the_same_file_for_every_bone_and_muscle_is_refused"},
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        module = item.path.name
+        names = {getattr(item, "originalname", item.name)}
+        callspec = getattr(item, "callspec", None)
+        if callspec is not None:
+            names |= {str(v) for v in callspec.params.values()}
+        if (module in SLOW_MODULES or SLOW_FIXTURES & set(getattr(item, "fixturenames", ()))
+                or names & SLOW_TESTS.get(module, set())):
+            item.add_marker(pytest.mark.slow)
 
 
 def shared_or_skip(*parts: str) -> Path:

@@ -271,6 +271,7 @@ def test_wait_lets_the_second_run_go_once_the_first_is_done(tmp_path):
         holder.wait(timeout=30)
 
 
+@pytest.mark.slow                      # two processes, 1801 frames each
 def test_two_concurrent_processes_one_wins(tmp_path):
     """Two real `msk simulate` started together into one folder: one writes, the other is refused
     with the lock message; never a traceback, never a mixed folder.

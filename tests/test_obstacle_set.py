@@ -8,20 +8,25 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from msk_pipeline.testing.geodesic import (cylinder_implicit, ellipsoid_implicit, ellipsoid_samples,
-                                           graph_shortest_path, polyline_shortest_path)
+from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.model import A_REST
 from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm
-from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.obstacle_set import SOFT_TISSUE_MARGIN_M, Obstacles, default_obstacles
 from msk_pipeline.core.paths import compute_paths
 from msk_pipeline.core.paths.obstacle_set import obstacle_set_paths
 from msk_pipeline.core.wrap.cylinder import wrap_cylinder
 from msk_pipeline.core.wrap.ellipsoid import wrap_ellipsoid
 from msk_pipeline.core.wrap.sphere import wrap_sphere
-from msk_pipeline.testing.models import two_line_model
 from msk_pipeline.errors import MskError
+from msk_pipeline.testing.geodesic import (
+    cylinder_implicit,
+    ellipsoid_implicit,
+    ellipsoid_samples,
+    graph_shortest_path,
+    polyline_shortest_path,
+)
+from msk_pipeline.testing.models import two_line_model
 from msk_pipeline.validation.tsm import read_tsm_geometry, tsm_deltoid_lengths
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
@@ -80,6 +85,7 @@ def test_sphere_is_shortest_against_surface_graph():
         assert -1e-3 < lg - w.length[i] < 0.4 * w.arc[i] + 1e-3
 
 
+@pytest.mark.slow                            # the SLSQP polyline oracle: ~5-20 s
 def test_sphere_against_constrained_polyline():
     p = np.array([0.3, 1.8, 0.2])
     s = np.array([0.2, -1.6, 0.9])
@@ -99,6 +105,7 @@ def test_cylinder_in_cross_section_equals_circle():
     assert w.length == pytest.approx(2 * np.sqrt(3) + np.pi / 3, rel=1e-12)
 
 
+@pytest.mark.slow                            # the SLSQP polyline oracle: ~5-20 s
 def test_cylinder_helix_is_unrolled_straight_line():
     # an independent brute force: a free polyline kept outside the cylinder
     p = np.array([0.4, 1.9, -0.8])
@@ -140,6 +147,7 @@ def test_ellipsoid_with_equal_axes_is_the_sphere():
     assert np.all(err <= bound)
 
 
+@pytest.mark.slow                            # the SLSQP polyline oracle: ~5-20 s
 def test_ellipsoid_against_constrained_polyline_and_tangency():
     a = np.array([1.0, 1.6, 0.7])
     p = np.array([0.3, 2.6, 0.2])
@@ -263,6 +271,7 @@ def test_virtual_work_moment_arm_equals_length_derivative(movement, thesis_model
     check_virtual_work(model, kin, cylinder_obstacles(model), 2e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("movement", ["abduction", "flexion"])
 def test_virtual_work_on_the_ellipsoid(movement, thesis_model):
     model = thesis_model
@@ -273,6 +282,7 @@ def test_virtual_work_on_the_ellipsoid(movement, thesis_model):
     check_virtual_work(model, kin, mixed_obstacles(model), 1e-2, tol=2e-5)
 
 
+@pytest.mark.slow
 def test_deterministic(thesis_model):
     model = thesis_model
     kin = movement_kinematics("flexion", step_deg=5)

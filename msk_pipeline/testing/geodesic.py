@@ -145,37 +145,37 @@ def polyline_shortest_path(p, s, implicit, *, n: int = 60, x0: np.ndarray | None
         return np.concatenate([g(z.reshape(-1, 3)), g(inner(z)).ravel(), h_max - seg])
 
     def cons_jac(z):
-        x = z.reshape(-1, 3)
-        m = len(x)
-        full = np.vstack([p, x, s])
-        rows = []
-        J = np.zeros((m, x.size))
-        gr = dg(x)
-        for j in range(3):
-            J[np.arange(m), 3 * np.arange(m) + j] = gr[:, j]
-        rows.append(J)
-        ins = inner(z)                                   # (m+1, 3, 3)
-        gi = dg(ins)
-        Ji = np.zeros((m + 1, 3, x.size))
-        for seg in range(m + 1):
-            for fi, f in enumerate(fracs):
-                if seg >= 1:                             # start point = free point seg-1
-                    Ji[seg, fi, 3 * (seg - 1):3 * seg] += (1 - f) * gi[seg, fi]
-                if seg < m:                              # end point = free point seg
-                    Ji[seg, fi, 3 * seg:3 * seg + 3] += f * gi[seg, fi]
-        rows.append(Ji.reshape(-1, x.size))
-        d = np.diff(full, axis=0)
-        u = d / np.linalg.norm(d, axis=1, keepdims=True)
-        Js = np.zeros((m + 1, x.size))
-        for seg in range(m + 1):
-            if seg >= 1:
-                Js[seg, 3 * (seg - 1):3 * seg] += u[seg]
-            if seg < m:
-                Js[seg, 3 * seg:3 * seg + 3] -= u[seg]
-        rows.append(Js)
-        return np.vstack(rows)
+        return _constraint_jacobian(z.reshape(-1, 3), p, s, fracs, dg, inner(z))
 
     res = minimize(length, x0.ravel(), jac=grad, method="SLSQP",
                    constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
                    options={"maxiter": maxiter, "ftol": 1e-14})
     return float(res.fun), res.x.reshape(-1, 3)
+
+
+def _constraint_jacobian(x, p, s, fracs, dg, ins):
+    """Jacobian of the constraints of :func:`polyline_shortest_path` at the free points ``x`` (m, 3):
+    the implicit function at the points and at ``fracs`` of every segment (``ins``), the segment lengths."""
+    m = len(x)
+    full = np.vstack([p, x, s])
+    J = np.zeros((m, x.size))
+    gr = dg(x)
+    for j in range(3):
+        J[np.arange(m), 3 * np.arange(m) + j] = gr[:, j]
+    gi = dg(ins)                                         # (m+1, 3, 3)
+    Ji = np.zeros((m + 1, len(fracs), x.size))
+    for seg in range(m + 1):
+        for fi, f in enumerate(fracs):
+            if seg >= 1:                                 # start point = free point seg-1
+                Ji[seg, fi, 3 * (seg - 1):3 * seg] += (1 - f) * gi[seg, fi]
+            if seg < m:                                  # end point = free point seg
+                Ji[seg, fi, 3 * seg:3 * seg + 3] += f * gi[seg, fi]
+    d = np.diff(full, axis=0)
+    u = d / np.linalg.norm(d, axis=1, keepdims=True)
+    Js = np.zeros((m + 1, x.size))
+    for seg in range(m + 1):
+        if seg >= 1:
+            Js[seg, 3 * (seg - 1):3 * seg] += u[seg]
+        if seg < m:
+            Js[seg, 3 * seg:3 * seg + 3] -= u[seg]
+    return np.vstack([J, Ji.reshape(-1, x.size), Js])
