@@ -11,15 +11,25 @@ from pathlib import Path
 from msk_pipeline.config.load import Run
 from msk_pipeline.errors import ConfigError, Diagnostics, MskError
 from msk_pipeline.io.atomic import sha256_file
-from msk_pipeline.io.manifest import RunFolder
+from msk_pipeline.io.manifest import RunFolder, config_hash
 
 
 @dataclass(frozen=True)
 class Stage:
+    """One stage: what it runs, what it reads, which config keys it depends on, what it writes.
+
+    ``inputs`` are artefacts of earlier stages it reads (absent ones are recorded as absent);
+    ``params`` are the config keys its results depend on (dotted, into the run config, or into
+    the subject file under ``subject``); ``outputs`` the artefacts it writes.  The stage is up
+    to date (:func:`is_fresh`) while all three are as they were when it last ran.
+    """
+
     name: str            # CLI name
     module: str          # msk_pipeline.stages.<module>
     function: str        # run function taking a Run
     outputs: tuple[str, ...]
+    inputs: tuple[str, ...] = ()
+    params: tuple[str, ...] = ()
     needs_meshes: bool = False
     help: str = ""
 
@@ -27,31 +37,63 @@ class Stage:
         return getattr(importlib.import_module(f"msk_pipeline.stages.{self.module}"), self.function)
 
 
+FRONT_END = ("attachments.csv", "tori.csv", "pcsa.csv", "bone_ellipse.csv", "frames.csv")
+SIMULATION = ("paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "moments.csv",
+              "derived_parameters.csv", "diagnostics.csv", "crossings.csv", "plausibility.csv")
+GEOMETRY = ("subject.meshes", "subject.side", "subject.muscles", "seed")
+MECHANICS = ("subject", "movement", "paths", "dynamics")
+
 STAGES: tuple[Stage, ...] = (
-    Stage("clean-mesh", "clean_mesh", "run_clean_mesh", ("mesh_report.csv",), True,
-          "Repair and remesh the subject's raw meshes; writes meshes/*.ply and mesh_report.csv."),
-    Stage("attachments", "attachments", "run_attachments", ("attachments.csv", "pcsa.csv", "frames.csv"), True,
-          "PCSA, number of lines, and attachment points by k-means; writes attachments.csv, pcsa.csv, frames.csv."),
-    Stage("tori", "tori", "run_tori", ("tori.csv", "bone_ellipse.csv"), True,
-          "Torus centres and radii from the muscle sections in the joint plane; writes tori.csv, bone_ellipse.csv."),
-    Stage("simulate", "simulate", "run_simulate",
-          ("paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "moments.csv",
-           "derived_parameters.csv", "diagnostics.csv", "crossings.csv", "plausibility.csv"), False,
-          "Paths, inverse dynamics and static optimisation; writes paths.npz, lengths.csv, simulation.npz/csv, "
-          "moments.csv, derived_parameters.csv, diagnostics.csv, crossings.csv, plausibility.csv."),
-    Stage("moment-arms", "moment_arms", "run_moment_arms", ("moment_arms.csv",), False,
-          "Moment arms by polynomial fit, finite differences and line of action; writes moment_arms.csv."),
-    Stage("validate", "validate", "run_validate", ("validation.csv",), False,
-          "Compare with literature, published models and EMG; writes validation.csv and reports/<run>/report.html."),
-    Stage("sensitivity", "sensitivity", "run_sensitivity",
-          ("sensitivity_failures.csv",), False,
-          "One-at-a-time, Sobol and Morris sensitivity; writes sensitivity_*.csv and plots."),
+    Stage("clean-mesh", "clean_mesh", "run_clean_mesh", ("mesh_report.csv",),
+          params=("subject.meshes", "seed"), needs_meshes=True,
+          help="Repair and remesh the subject's raw meshes; writes meshes/*.ply and mesh_report.csv."),
+    Stage("attachments", "attachments", "run_attachments", ("attachments.csv", "pcsa.csv", "frames.csv"),
+          inputs=("mesh_report.csv",), params=GEOMETRY, needs_meshes=True,
+          help="PCSA, number of lines, and attachment points by k-means; writes attachments.csv, pcsa.csv, "
+               "frames.csv."),
+    Stage("tori", "tori", "run_tori", ("tori.csv", "bone_ellipse.csv"),
+          inputs=("mesh_report.csv", "attachments.csv", "frames.csv"), params=GEOMETRY, needs_meshes=True,
+          help="Torus centres and radii from the muscle sections in the joint plane; writes tori.csv, "
+               "bone_ellipse.csv."),
+    Stage("simulate", "simulate", "run_simulate", SIMULATION, inputs=FRONT_END, params=MECHANICS,
+          help="Paths, inverse dynamics and static optimisation; writes paths.npz, lengths.csv, "
+               "simulation.npz/csv, moments.csv, derived_parameters.csv, diagnostics.csv, crossings.csv, "
+               "plausibility.csv."),
+    Stage("moment-arms", "moment_arms", "run_moment_arms", ("moment_arms.csv",),
+          inputs=("paths.npz", *FRONT_END), params=("subject", "movement", "paths", "moment_arms"),
+          help="Moment arms by polynomial fit, finite differences and line of action; writes moment_arms.csv."),
+    Stage("validate", "validate", "run_validate", ("validation.csv",),
+          inputs=(*SIMULATION, "moment_arms.csv", *FRONT_END, "sensitivity_oat.csv", "sensitivity_sobol.csv",
+                  "sensitivity_morris.csv"),
+          params=(*MECHANICS, "moment_arms", "output", "sensitivity"),
+          help="Compare with literature, published models and EMG; writes validation.csv and "
+               "reports/<run>/report.html."),
+    Stage("sensitivity", "sensitivity", "run_sensitivity", ("sensitivity_failures.csv",),
+          inputs=FRONT_END, params=(*MECHANICS, "moment_arms", "sensitivity", "seed"),
+          help="One-at-a-time, Sobol and Morris sensitivity; writes sensitivity_*.csv and plots."),
 )
 STAGE_BY_NAME = {s.name: s for s in STAGES}
 
 
 def has_meshes(run: Run) -> bool:
     return run.subject.meshes is not None
+
+
+def params_digest(run: Run, stage: Stage) -> str:
+    """Hash of the config values the stage depends on (its ``params``)."""
+    values = {**run.config.model_dump(mode="json"), "subject": run.subject.model_dump(mode="json")}
+    chosen = {}
+    for key in stage.params:
+        node = values
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        chosen[key] = node
+    return config_hash(chosen)
+
+
+def inputs_digest(run: Run, stage: Stage, manifest: dict) -> dict[str, str | None]:
+    """The manifest hashes of the stage's declared inputs (None: absent)."""
+    return {name: (manifest.get(name) or {}).get("sha256") for name in stage.inputs}
 
 
 def _written_name(run: Run, path) -> str:
@@ -62,28 +104,30 @@ def _written_name(run: Run, path) -> str:
 def is_fresh(run: Run, stage: Stage) -> bool:
     """True when the stage's outputs exist, are intact, and were made from the current inputs.
 
-    Intact: every file the stage wrote in its last complete run (artefacts,
-    ``meshes/*.ply``, the report and its figures) exists and has the bytes it
-    was written with.  An input recorded in an output's manifest entry is
-    either another artefact of the run folder (compared with its current
-    manifest hash), the subject file or run config, or a file named by the
-    subject, resolved relative to the subject file as the stage read it
-    (whatever the current directory); an input that cannot be found is not
-    fresh.  An output whose stage did not finish (killed, or run outside
-    :func:`run_stage`) has no ``run_config_sha256`` and is not fresh.
+    The one freshness check of the pipeline.  Fresh means: every output has a manifest entry of
+    this package version whose stage finished (:func:`run_stage` recorded it); every file the
+    stage wrote in that run (artefacts, ``meshes/*.ply``, the report and its figures) exists
+    with the bytes it was written with; the stage's declared inputs have the manifest hashes
+    they had; its ``params`` hash to what they hashed to; and every input its artefacts record
+    (another artefact, the subject file, or a file named by the subject, resolved relative to
+    the subject file whatever the current directory) still has its hash.  An input that
+    cannot be found is not fresh.  Editing a config key that no param of the stage names
+    (the movement, for ``clean-mesh``) leaves the stage fresh.
     """
     folder = RunFolder(run.folder)
     manifest = folder.load()["artefacts"]
     from msk_pipeline import __version__
-    config_digest = sha256_file(run.config_path)
-    subject_digest = sha256_file(run.subject_path)
-    current = {"subject": subject_digest, "config": config_digest}
+    params = params_digest(run, stage)
+    declared = inputs_digest(run, stage, manifest)
+    current = {"subject": sha256_file(run.subject_path), "config": sha256_file(run.config_path)}
     for name in stage.outputs:
         entry = manifest.get(name)
         target = run.folder / name
         if entry is None or not target.is_file() or entry.get("package_version") != __version__:
             return False
         if sha256_file(target) != entry.get("sha256"):
+            return False
+        if entry.get("params_sha256") != params or entry.get("declared_inputs") != declared:
             return False
         for key, digest in (entry.get("inputs") or {}).items():
             if key in manifest:
@@ -95,10 +139,6 @@ def is_fresh(run: Run, stage: Stage) -> bool:
                 found = sha256_file(path) if path.is_file() else None
             if found != digest:
                 return False
-        if entry.get("run_config_sha256") != config_digest:
-            return False
-        if entry.get("subject_sha256") not in (None, subject_digest):
-            return False
         written = entry.get("written")
         if not written:
             return False
@@ -111,7 +151,7 @@ def is_fresh(run: Run, stage: Stage) -> bool:
 
 def record_run_config(run: Run, stage: Stage, diagnostics: Diagnostics | None = None,
                       written: list | None = None) -> None:
-    """Tie the stage's outputs to the run config and subject file that produced them.
+    """Tie the stage's outputs to the params and declared inputs that produced them.
 
     Also records every file the stage wrote, with its hash (so that a missing
     or changed one makes the stage stale), and the stage's diagnostics (one
@@ -120,15 +160,15 @@ def record_run_config(run: Run, stage: Stage, diagnostics: Diagnostics | None = 
     """
     folder = RunFolder(run.folder)
     data = folder.load()
-    digest = sha256_file(run.config_path)
-    subject_digest = sha256_file(run.subject_path)
+    params = params_digest(run, stage)
+    declared = inputs_digest(run, stage, data["artefacts"])
     summary = diagnostics.summary() if diagnostics else []
     n_items = len(diagnostics.items) if diagnostics else 0
     files = dict(sorted((_written_name(run, p), sha256_file(p)) for p in written or []))
     for name in stage.outputs:
         if name in data["artefacts"]:
-            data["artefacts"][name]["run_config_sha256"] = digest
-            data["artefacts"][name]["subject_sha256"] = subject_digest
+            data["artefacts"][name]["params_sha256"] = params
+            data["artefacts"][name]["declared_inputs"] = declared
             data["artefacts"][name]["diagnostics"] = summary
             data["artefacts"][name]["n_diagnostics"] = n_items
             data["artefacts"][name]["written"] = files

@@ -412,9 +412,9 @@ def test_a_changed_run_config_reruns_its_stages(tmp_path, fast_validate):
 
 
 def test_a_stage_killed_before_it_finished_is_not_fresh(simulated, fast_validate):
-    """Outputs without the stage's completion record (run_config_sha256) are rerun."""
+    """Outputs without the stage's completion record (params_sha256) are rerun."""
     cfg, folder = simulated
-    _edit_manifest(folder, lambda a: a["diagnostics.csv"].pop("run_config_sha256"))
+    _edit_manifest(folder, lambda a: a["diagnostics.csv"].pop("params_sha256"))
     res = invoke("run", cfg)
     assert _stage_lines(res.stderr)["simulate"] == "wrote"
 

@@ -416,7 +416,10 @@ def test_toy_stage_inputs_are_listed_for_freshness(toy_run):
     for stage, outputs in ((st_att, ["attachments.csv", "pcsa.csv", "frames.csv", "frames.json"]),
                            (st_tori, ["tori.csv", "bone_ellipse.csv"])):
         inputs = {n: folder.hash_of(n) for n in stage.input_names(run)}
-        assert folder.is_fresh(outputs, inputs=inputs, config_sha256=stage.stage_config_hash(run))
+        for name in outputs:      # every output records exactly the artefacts its stage read
+            entry = folder.entry(name)
+            assert entry["inputs"] == dict(sorted(inputs.items())), name
+            assert entry["config_sha256"] == stage.stage_config_hash(run)
 
 
 def test_empty_attachment_area_is_a_one_line_error_and_writes_nothing(toy_run):

@@ -6,7 +6,7 @@ used, the package version and the hash of its own bytes.  Later stages read
 artefacts through :meth:`RunFolder.read_bytes` (or the typed helpers), which
 refuse a file whose hash does not match its entry, that another package
 version wrote, or that has no entry at all.  ``msk run`` uses
-:meth:`RunFolder.is_fresh` to rerun only stages whose inputs changed.
+:func:`msk_pipeline.pipeline.is_fresh` to rerun only stages whose inputs changed.
 """
 
 from __future__ import annotations
@@ -244,19 +244,3 @@ class RunFolder:
             raise ArtefactError("artefact has no entry in manifest.json", file=str(self.root / name))
         return entry["sha256"]
 
-    # -- freshness (make-like reruns) ----------------------------------------
-    def is_fresh(self, outputs: list[str], *, inputs: dict[str, str], config_sha256: str) -> bool:
-        """True when every output exists, matches its hash and was made from these inputs."""
-        manifest = self.load()["artefacts"]
-        for name in outputs:
-            entry = manifest.get(name)
-            target = self.root / name
-            if entry is None or not target.exists():
-                return False
-            if entry.get("package_version") != __version__ or entry.get("config_sha256") != config_sha256:
-                return False
-            if entry.get("inputs") != dict(sorted(inputs.items())):
-                return False
-            if sha256_file(target) != entry["sha256"]:
-                return False
-        return True

@@ -19,15 +19,22 @@ from msk_pipeline.model.simulation import TO_ISB, kinematics_of, paths_of
 from msk_pipeline.model.tables import long_table
 
 
-def moment_arm_table(run: Run, model: ShoulderModel) -> pd.DataFrame:
-    """The moment-arm table of ``model`` through the run's movement."""
+def moment_arm_table(run: Run, model: ShoulderModel, *, lengths_m: np.ndarray | None = None,
+                     arms_m: np.ndarray | None = None) -> pd.DataFrame:
+    """The moment-arm table of ``model`` through the run's movement.
+
+    ``lengths_m`` (F, n) and ``arms_m`` (F, n, 3, ``r x u``) are the run's paths when already
+    computed (``paths.npz``); the finite differences evaluate the path model at perturbed poses.
+    """
     kin = kinematics_of(run)
-    paths = paths_of(run, model, kin.rotation)
+    if lengths_m is None or arms_m is None:
+        paths = paths_of(run, model, kin.rotation)
+        lengths_m, arms_m = paths.lengths, paths.arms
     ma = run.config.moment_arms
-    poly = polynomial_moment_arm(kin.angles_deg, paths.lengths, order=ma.polynomial_order)
+    poly = polynomial_moment_arm(kin.angles_deg, lengths_m, order=ma.polynomial_order)
     fd = perturbation_moment_arm(lambda rot: paths_of(run, model, rot).lengths, kin, step_deg=ma.fd_step_deg)
-    geom = geometric_moment_arm(paths.arms, kin.axis)
-    isb = np.einsum("ij,fnj->fni", TO_ISB, paths.arms) * 1e3
+    geom = geometric_moment_arm(arms_m, kin.axis)
+    isb = np.einsum("ij,fnj->fni", TO_ISB, arms_m) * 1e3
     return long_table(kin, model, {"moment_arm_mm": poly * 1e3, "moment_arm_fd_mm": fd * 1e3,
                                    "moment_arm_geom_mm": geom * 1e3, "moment_arm_isb_x_mm": isb[..., 0],
                                    "moment_arm_isb_y_mm": isb[..., 1], "moment_arm_isb_z_mm": isb[..., 2]})

@@ -1,14 +1,18 @@
 """``msk moment-arms``: moment arms of every line by three methods (Sections 6.4, 8.5).
 
-Writes ``moment_arms.csv`` (:func:`msk_pipeline.model.moment_arms.moment_arm_table`).
+Reads ``paths.npz`` (lengths and lines of action) and the model; writes ``moment_arms.csv``
+(:func:`msk_pipeline.model.moment_arms.moment_arm_table`).
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from msk_pipeline.config.load import Run
 from msk_pipeline.errors import ArtefactError
 from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.model.moment_arms import moment_arm_table
+from msk_pipeline.model.simulation import kinematics_of
 from msk_pipeline.stages.inputs import model_of
 
 STAGE = "moment-arms"
@@ -16,11 +20,12 @@ STAGE = "moment-arms"
 
 def run_moment_arms(run: Run) -> list:
     folder = RunFolder(run.folder)
-    paths_npz = folder.read_npz("paths.npz", expect_stage="simulate")
-    table = moment_arm_table(run, model_of(run))
-    if len(paths_npz["angles_deg"]) != table["angle_deg"].nunique():
+    paths = folder.read_npz("paths.npz", expect_stage="simulate")
+    if not np.array_equal(paths["angles_deg"], kinematics_of(run).angles_deg):
         raise ArtefactError("paths.npz was made for another movement; rerun `msk simulate`",
                             file=str(run.folder / "paths.npz"))
+    table = moment_arm_table(run, model_of(run), lengths_m=paths["lengths_m"],
+                             arms_m=np.cross(paths["action_point_m"], paths["action_dir"]))
     c = run.config
     cfg = config_hash({"movement": c.movement.model_dump(), "paths": c.paths.model_dump(),
                        "moment_arms": c.moment_arms.model_dump()})
