@@ -1,8 +1,8 @@
-"""Vendor the small reference tables into data/reference/ from ../shared/reference/.
+"""Vendor the small reference tables into msk_pipeline/resources/reference/ from ../shared/reference/.
 
 Run from the repository root::
 
-    .venv/bin/python scripts/vendor_references.py [--shared ../shared] [--out data/reference]
+    .venv/bin/python scripts/vendor_references.py [--shared ../shared] [--out msk_pipeline/resources/reference]
 
 What it writes (all deterministic; rerunning gives the same bytes):
 
@@ -117,7 +117,7 @@ def rmr_force_corridor(table: pd.DataFrame, tsm_params: pd.DataFrame) -> pd.Data
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shared", type=Path, default=REPO.parent / "shared")
-    ap.add_argument("--out", type=Path, default=REPO / "data" / "reference")
+    ap.add_argument("--out", type=Path, default=REPO / "msk_pipeline" / "resources" / "reference")
     args = ap.parse_args(argv)
     ref = args.shared / "reference"
     if not ref.is_dir():

@@ -12,7 +12,10 @@ import yaml
 from click.testing import CliRunner
 
 from msk_pipeline.cli import cli
+from msk_pipeline.core.paths import PATH_MODELS
 from msk_pipeline.stages import validate as V
+from msk_pipeline.validation.metrics import PATH_MODEL_CORRIDOR
+from msk_pipeline.validation.report import crossing_headline
 
 ROOT = Path(__file__).resolve().parents[1]
 WARNING = re.compile(r"warning: simulate: (\d+) line\(s\) cross their torus plane at [\d.-]+ deg of (\w+) "
@@ -109,7 +112,7 @@ def test_report_states_the_crossing_first_and_marks_it(abduction):
     for r in prime.itertuples():
         assert f"{r.line_id} ({r.crossing_deg:.1f} deg)" in first
     second = html.unescape(after_title.split("</p>", 2)[1])
-    for pm in V.PATH_MODELS:
+    for pm in PATH_MODELS:
         assert pm in second
     assert "stays inside" in second
     # every moment-arm and force figure marks each crossed line, and its caption says so
@@ -129,13 +132,13 @@ def test_validation_has_the_corridor_share_of_every_path_model(abduction):
     _, folder, _ = abduction
     v = pd.read_csv(folder / "validation.csv", keep_default_na=False, na_values=[""])
     rows = v[v["role"] == "path_model"]
-    assert set(rows["path_model"]) == set(V.PATH_MODELS)
+    assert set(rows["path_model"]) == set(PATH_MODELS)
     # the rows that were there before keep their columns and name the run's own path model
     own = v[(v["role"] == "validation") & (v["source"] == "opensim_4models") & (v["quantity"] == "moment_arm")]
     assert len(own) == 12 and (own["path_model"] == "torus").all() and own["fraction_inside"].notna().all()
     for quantity in ("moment_arm_corridor_share", "moment_arm_corridor_share_past_crossing"):
         pooled = rows[(rows["quantity"] == quantity) & rows["part"].isna()].set_index("path_model")
-        assert set(pooled.index) == set(V.PATH_MODELS), quantity
+        assert set(pooled.index) == set(PATH_MODELS), quantity
         assert pooled["fraction_inside"].between(0, 1).all()
         per_line = rows[rows["quantity"] == ("moment_arm" if quantity.endswith("share") else
                                              "moment_arm_past_crossing")]
@@ -160,14 +163,14 @@ def test_headline_names_the_model_that_stays_inside():
     arms = pd.DataFrame({"path_model": np.repeat(["torus", "straight", "via_point"], 2), "movement": "abduction",
                          "angle_deg": [0.0, 90.0] * 3, "line_id": "A1", "part": "A", "quantity": "moment_arm",
                          "value": [10.0, -5.0, 10.0, 30.0, 10.0, -6.0]})
-    refs = pd.DataFrame({"source": V.PATH_MODEL_CORRIDOR, "quantity": "moment_arm", "movement": "abduction",
+    refs = pd.DataFrame({"source": PATH_MODEL_CORRIDOR, "quantity": "moment_arm", "movement": "abduction",
                          "angle_deg": [90.0], "part": "A", "min": [8.0], "max": [38.0], "mean": [25.0]})
 
     def headline(inside):
         shares = pd.DataFrame({"path_model": ["torus", "straight", "via_point"], "movement": "abduction", "part": "",
                                "quantity": "moment_arm_corridor_share_past_crossing", "n_points": 20,
                                "fraction_inside": inside, "sign_agreement": [0.0, 1.0, 0.0]})
-        return V.crossing_headline(run, crossings, shares, arms, refs)
+        return crossing_headline(run, crossings, shares, arms, refs)
 
     first, second = headline([0.0, VERDICT_RULES["corridor_agrees"], 0.1])
     assert "A1 (70.0 deg)" in first and "A2" not in first
@@ -175,4 +178,4 @@ def test_headline_names_the_model_that_stays_inside():
     second = headline([0.3, 0.3, 0.1])[1]
     assert "no shipped path model stays inside" in second and "straight comes closest" in second
     assert "straight comes closest" in headline([0.3, 0.3, 0.3])[1]       # its sign agreement breaks the tie
-    assert V.crossing_headline(run, crossings.assign(prime_mover=False), None, arms, refs) == []
+    assert crossing_headline(run, crossings.assign(prime_mover=False), None, arms, refs) == []

@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 import pytest
 
-from msk_pipeline.stages.validate import emg_rows
 from msk_pipeline.validation import emg as E
+from msk_pipeline.validation.emg import emg_rows
+from msk_pipeline.validation.references import DEFAULT_REFERENCE_DIR
 
 BINS = np.arange(7.5, 90.0, 5.0)
 ANGLES = np.arange(0.0, 91.0)
-EMG_TABLE = Path(__file__).resolve().parents[1] / "data" / "reference" / "emg" / "seth2019_emg_by_elevation.csv"
+EMG_TABLE = DEFAULT_REFERENCE_DIR / "emg" / "seth2019_emg_by_elevation.csv"
 
 
 def emg_curves(shapes: dict[str, np.ndarray], normalise: bool = True) -> pd.DataFrame:
@@ -133,7 +132,6 @@ def test_emg_rows_per_path_model():
     assert set(emg_rows(cmp)["quantity"]) == {"emg_pearson_r_force", "emg_pearson_r_activation"}
 
 
-@pytest.mark.skipif(not EMG_TABLE.exists(), reason="data/reference/emg/seth2019_emg_by_elevation.csv not vendored")
 def test_the_sin_ramp_correlates_with_the_seth_envelopes_but_has_no_skill():
     table = pd.read_csv(EMG_TABLE)
     for movement in ("abduction", "flexion"):

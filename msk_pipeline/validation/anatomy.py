@@ -184,3 +184,70 @@ def attachment_checks(points: np.ndarray, *, line_ids, attachment: str, bone_nam
                      "distance_mm": dist * 1e3, "inside_bone": inside,
                      "region": (region_names[i] if region_names is not None else ""), "in_region": in_region})
     return pd.DataFrame(rows)
+
+
+# --- the validate stage's anatomical checks --------------------------------------------------------
+
+#: a line "passes through a bone" when more than this length of it lies inside, mm
+PENETRATION_TOLERANCE_MM = 0.5
+
+
+def anatomical_checks(paths: dict, bones: dict, envelopes: dict, to_global: np.ndarray,
+                      parts_spec: dict) -> dict[str, pd.DataFrame]:
+    """Tables of the anatomical checks of a mesh subject's paths (``paths.npz``, Sections 9.1-9.2).
+
+    ``bones`` and ``envelopes`` (part -> mesh): meshes in the global frame (m, rest pose);
+    ``to_global``: the front end's scan -> global 4x4; ``parts_spec``: part -> its ``origin`` and
+    ``insertion`` attachment specs (bone, region) of the subject file.
+    """
+    line_ids = [str(x) for x in paths["line_ids"]]
+    parts = [str(x) for x in paths["parts"]]
+    points = np.asarray(paths["points_m"])
+    envelope = path_envelope_share(points[0], line_ids, parts, envelopes)
+    penetration = bone_penetration(points, np.asarray(paths["rotation"]), bones, line_ids=line_ids,
+                                   angles_deg=np.asarray(paths["angles_deg"]))
+    global_to_scan = np.linalg.inv(to_global) @ np.diag([1000.0, 1000.0, 1000.0, 1.0])
+    checks = []
+    for end, index in (("origin", 0), ("insertion", -1)):
+        specs = [getattr(parts_spec[p], end) for p in parts]
+        regions = [None if s.region is None else (s.region.min_mm, s.region.max_mm) for s in specs]
+        checks.append(attachment_checks(points[0, :, index], line_ids=line_ids, attachment=end,
+                                        bone_names=[s.bone for s in specs], bones=bones, regions=regions,
+                                        region_names=[s.region_name or "" for s in specs],
+                                        global_to_region=global_to_scan))
+    return {"anatomy_envelope": envelope,
+            "anatomy_penetration_summary": penetration_summary(penetration, tolerance_mm=PENETRATION_TOLERANCE_MM),
+            "anatomy_penetration": penetration,
+            "anatomy_attachments": pd.concat(checks, ignore_index=True)}
+
+
+def anatomy_rows(anatomy: dict, movement: str) -> pd.DataFrame:
+    """Rows of validation.csv from the anatomical checks (role ``anatomy``)."""
+    rows = []
+    for r in anatomy["anatomy_envelope"].itertuples():
+        rows.append({"source": "anatomy_envelope", "role": "anatomy", "movement": movement, "part": r.part,
+                     "line_id": r.line_id, "quantity": "inside_share_rest", "units": "-",
+                     "model_value": r.inside_share, "max_excursion": r.max_outside_mm,
+                     "verdict": "agrees" if r.inside_share >= 0.9 else "partly" if r.inside_share >= 0.5
+                     else "disagrees", "caveat": "share of the rest-pose path inside the part's envelope "
+                     "(Section 9.1); max_excursion = largest distance outside, mm"})
+    for r in anatomy["anatomy_penetration_summary"].itertuples():
+        rows.append({"source": "anatomy_penetration", "role": "anatomy", "movement": movement, "part": "",
+                     "line_id": r.worst_line_id, "quantity": f"inside_{r.bone}_mm", "units": "mm",
+                     "model_value": r.max_inside_length_mm, "max_excursion": r.max_depth_mm,
+                     "verdict": "agrees" if r.n_frames_penetrating == 0 else "disagrees",
+                     "caveat": f"{r.n_lines_penetrating} line(s) in {r.n_frames_penetrating} frame(s) pass "
+                     f"through the {r.bone} by more than 0.5 mm (Figs. 8.10, 8.14)"})
+    for r in anatomy["anatomy_attachments"].itertuples():
+        verdict = "agrees" if (r.in_region is not False and r.distance_mm <= 3.0) else "disagrees"
+        rows.append({"source": "anatomy_attachments", "role": "anatomy", "movement": movement, "part": "",
+                     "line_id": r.line_id, "quantity": f"{r.attachment}_distance_to_{r.bone}_mm", "units": "mm",
+                     "model_value": r.distance_mm, "verdict": verdict,
+                     "caveat": f"region {r.region or '-'}: {r.in_region} (Section 9.2)"})
+    return pd.DataFrame(rows)
+
+
+def penetrating_lines(penetration: pd.DataFrame, tolerance_mm: float = PENETRATION_TOLERANCE_MM) -> pd.DataFrame:
+    """The lines that pass through a bone by more than ``tolerance_mm``, each at its deepest frame."""
+    bad = penetration[penetration["inside_length_mm"] > tolerance_mm]
+    return bad.loc[bad.groupby("line_id")["inside_length_mm"].idxmax()]

@@ -23,6 +23,7 @@ middle (MD) -> acromial (AC), posterior (PD) -> scapular (SC).
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -499,3 +500,150 @@ def force_curves_of(forces: pd.DataFrame, *, movement: str) -> pd.DataFrame:
     part, force_n``): the activation curves are NaN."""
     sim = forces.assign(activation=np.nan) if "activation" not in forces else forces
     return model_part_curves(sim, movement=movement)
+
+
+# --- the validate stage's EMG block ----------------------------------------------------------------
+
+@dataclass
+class EmgComparison:
+    """The EMG comparison of a run: per movement the mean EMG and the model's part curves, the
+    :func:`compare_emg` table and the onsets of the unloaded trials (None when not given)."""
+    curves: dict[str, pd.DataFrame] = field(default_factory=dict)
+    model: dict[str, pd.DataFrame] = field(default_factory=dict)
+    table: pd.DataFrame | None = None
+    onsets: pd.DataFrame | None = None
+
+
+def onset_summary(onsets: pd.DataFrame) -> pd.DataFrame:
+    """Onset relative to movement onset (mean, min, max over the unloaded trials) per movement and
+    muscle, with Wickham 2010's middle-deltoid onset beside abduction."""
+    o = onsets[np.isclose(onsets["load_kg"], 0.0)]
+    out = o.groupby(["movement", "muscle", "part"], sort=True)["onset_minus_movement_onset_s"].agg(
+        ["mean", "min", "max"]).reset_index()
+    out["wickham2010_md_abduction_s"] = np.where((out["muscle"] == "MD") & (out["movement"] == "abduction"),
+                                                 WICKHAM_2010_MD_ONSET_S, np.nan)
+    return out
+
+
+def compare_run(table: pd.DataFrame, simulation: pd.DataFrame, onsets: pd.DataFrame | None = None) -> EmgComparison:
+    """Every movement of ``simulation`` (simulation.csv) against the EMG ``table``
+    (``seth2019_emg_by_elevation.csv``), and the :func:`onset_summary` of ``onsets``."""
+    out = EmgComparison(onsets=None if onsets is None else onset_summary(onsets))
+    rows = []
+    for mov in sorted(simulation["movement"].unique()):
+        out.curves[mov] = mean_emg_curves(table, movement=mov)
+        out.model[mov] = model_part_curves(simulation, movement=mov)
+        rows.append(compare_emg(out.curves[mov], out.model[mov], movement=mov))
+    out.table = pd.concat(rows, ignore_index=True) if rows else None
+    return out
+
+
+def _r_verdict(value: float) -> str:
+    return "agrees" if value >= 0.7 else "partly" if value >= 0.3 else "disagrees"
+
+
+CITE = "Seth et al. 2019, CC BY 4.0"
+BASELINE_NAMES = {"sin": "sin(theta)", "moment": "required movement-axis moment"}
+SKILL_NOTE = ("MSE skill score 1 - MSE(model, EMG) / MSE({}, EMG) of the normalised part force at the EMG bins "
+              "(> 0: better than the baseline; docs/interpretation.md, 'EMG skill'); peak_angle_* = onset "
+              f"angles (model, EMG); {CITE}")
+ORDER_NOTE = ("order of the normalised part forces AC, CL, SC against the normalised EMG of the middle, "
+              "anterior, posterior deltoid per 5-deg bin: {}; " + CITE)
+
+
+def _pearson_rows(cmp: pd.DataFrame, own: str) -> list[dict]:
+    """Pearson r of the run's part force and activation, with the onsets, per part."""
+    rows = []
+    for r in cmp[cmp["line_id"].isna() | (cmp["line_id"] == "")].itertuples() if "line_id" in cmp else []:
+        for quantity, value in (("emg_pearson_r_force", r.pearson_r_force),
+                                ("emg_pearson_r_activation", r.pearson_r_activation)):
+            rows.append({"source": "seth2019_emg", "role": "validation", "movement": r.movement, "part": r.part,
+                         "line_id": "", "quantity": quantity, "units": "-", "model_value": value,
+                         "n_points": r.n_bins, "fraction_inside": r.onoff_agreement,
+                         "peak_angle_model_deg": r.onset_force_deg, "peak_angle_ref_deg": r.onset_emg_deg,
+                         "verdict": _r_verdict(value), "path_model": own,
+                         "caveat": "Pearson r of the normalised part force (or activation) and the normalised "
+                                   "EMG envelope over elevation; fraction_inside = on/off agreement; peak_angle_* "
+                                   f"= onset angles (model, EMG); {CITE}"})
+    return rows
+
+
+def _skill_rows(skill: pd.DataFrame, *, movement: str, path_model: str, own: str) -> list[dict]:
+    """Skill scores of one path model against each baseline (and its Pearson r when not the run's own)."""
+    rows = []
+    for s in skill.to_dict("records"):
+        base = {"source": "seth2019_emg", "role": "validation", "movement": movement, "part": s["part"],
+                "line_id": "", "units": "-", "n_points": s["n_bins"], "path_model": path_model,
+                "peak_angle_model_deg": s["onset_force_deg"], "peak_angle_ref_deg": s["onset_emg_deg"]}
+        for b, name in BASELINE_NAMES.items():
+            if f"skill_vs_{b}" in s:
+                value = s[f"skill_vs_{b}"]
+                rows.append({**base, "quantity": f"emg_skill_vs_{b}", "model_value": value,
+                             "verdict": "n/a" if not np.isfinite(value) else
+                             "agrees" if value > 0 else "disagrees", "caveat": SKILL_NOTE.format(name)})
+        if path_model != own:
+            rows.append({**base, "quantity": "emg_pearson_r_force", "model_value": s["pearson_r_force"],
+                         "verdict": _r_verdict(s["pearson_r_force"]),
+                         "caveat": f"Pearson r of the normalised part force and the normalised EMG; {CITE}"})
+    return rows
+
+
+def _order_rows(order: dict, *, movement: str, path_model: str) -> list[dict]:
+    rows = []
+    for quantity, value, good, fair, what in (
+            ("emg_order_agreement", order["fraction_same_order"], 0.8, 0.4, "share of bins with the same strict order"),
+            ("emg_order_kendall_tau", order["mean_kendall_tau"], 0.6, 0.2, "mean Kendall tau-b over the bins")):
+        rows.append({"source": "seth2019_emg", "role": "validation", "movement": movement, "part": "",
+                     "line_id": "", "quantity": quantity, "units": "-", "model_value": value,
+                     "n_points": order["n_bins"], "path_model": path_model,
+                     "verdict": "n/a" if not np.isfinite(value) else "agrees" if value >= good else
+                     "partly" if value >= fair else "disagrees", "caveat": ORDER_NOTE.format(what)})
+    return rows
+
+
+def _baseline_rows(skill: pd.DataFrame, *, movement: str) -> list[dict]:
+    """The baselines' own Pearson r: the same for every path model (read from the run's own skill table)."""
+    rows = []
+    for s in skill.to_dict("records"):
+        for b, name in BASELINE_NAMES.items():
+            if f"pearson_r_{b}" in s:
+                rows.append({"source": "seth2019_emg", "role": "validation", "movement": movement, "part": s["part"],
+                             "line_id": "", "quantity": f"emg_pearson_r_{b}", "units": "-",
+                             "model_value": s[f"pearson_r_{b}"], "n_points": s["n_bins"], "path_model": "",
+                             "peak_angle_ref_deg": s["onset_emg_deg"], "verdict": _r_verdict(s[f"pearson_r_{b}"]),
+                             "caveat": f"Pearson r of the baseline ({name}, normalised) and the normalised EMG: "
+                                       f"what r gives a curve with no muscle model in it; {CITE}"})
+    return rows
+
+
+def emg_rows(cmp: pd.DataFrame, *, own: str = "", emg_curves: dict | None = None,
+             simulation: pd.DataFrame | None = None, others: pd.DataFrame | None = None,
+             moment: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Rows of validation.csv from the EMG comparison (Section 9.5), each with its ``path_model``.
+
+    Always: Pearson r of the run's (path model ``own``) part force and activation, with the onsets,
+    per part.  Given ``emg_curves`` (movement -> :func:`mean_emg_curves`) and ``simulation``
+    (simulation.csv), also, for the run's path model and for each path model in ``others`` (long
+    table of their forces, ``quantity`` ``force``): the MSE skill score of the normalised part force
+    against a sin(theta) ramp (``emg_skill_vs_sin``) and, given ``moment``
+    (:func:`axis_moment_curve` of the run), against the movement-axis component of the required
+    moment (``emg_skill_vs_moment``), the Pearson r of the other path models, and the order of the
+    three parts per angle bin against the EMG's (``emg_order_agreement``, ``emg_order_kendall_tau``);
+    and the baselines' own Pearson r (``emg_pearson_r_sin``, ``emg_pearson_r_moment``, path_model '').
+    """
+    rows = _pearson_rows(cmp, own)
+    if not emg_curves or simulation is None:
+        return pd.DataFrame(rows)
+    forces = {own: simulation}
+    if others is not None and len(others):
+        f = others[others["quantity"] == "force"]
+        forces.update({pm: g.rename(columns={"value": "force_n"}) for pm, g in f.groupby("path_model", sort=True)})
+    for mov in sorted(set(simulation["movement"]) & set(emg_curves)):
+        skills = {}
+        for pm, table in forces.items():
+            curves = force_curves_of(table, movement=mov)
+            skills[pm] = skill_against_baselines(emg_curves[mov], curves, movement=mov, moment=moment)
+            rows += _skill_rows(skills[pm], movement=mov, path_model=pm, own=own)
+            rows += _order_rows(order_agreement(emg_curves[mov], curves, movement=mov), movement=mov, path_model=pm)
+        rows += _baseline_rows(skills[own], movement=mov)
+    return pd.DataFrame(rows)

@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from msk_pipeline.core.paths import PATH_MODELS
+
 #: Thresholds of the verdicts (documented in docs/notes/validation.md).
 VERDICT_RULES = {
     "corridor_agrees": 0.8,        # fraction inside (and sign agreement, for moment arms) at least this
@@ -332,3 +334,15 @@ def path_model_corridor_shares(curves: pd.DataFrame, references: pd.DataFrame,
             r["verdict"] = _verdict({**{k: np.nan for k in METRIC_COLUMNS}, **r, "quantity": "moment_arm"})
             rows.append(r)
     return pd.DataFrame(rows, columns=METRIC_COLUMNS + ["path_model"])
+
+
+def path_model_arms(lengths: pd.DataFrame, others: pd.DataFrame | None, own: str) -> pd.DataFrame:
+    """Moment arms of every path model (``path_model`` column, the run's own ``own`` first), all by
+    :data:`PATH_MODEL_METHOD` from their lengths."""
+    keys = ["movement", "angle_deg", "line_id", "part"]
+    frames = [lengths[keys].assign(path_model=own, quantity="length", value=lengths["length_mm"].to_numpy(float))]
+    if others is not None and len(others):
+        frames.append(others[others["quantity"] == "length"])
+    arms = moment_arms_from_lengths(pd.concat(frames, ignore_index=True))
+    order = {pm: k for k, pm in enumerate([own, *PATH_MODELS])}
+    return arms.sort_values("path_model", key=lambda c: c.map(order), kind="stable").reset_index(drop=True)

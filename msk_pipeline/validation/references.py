@@ -14,7 +14,7 @@ Point facts without an angle (Table 9.1 peak forces, Table 9.2 rest lengths)
 use the same schema with ``angle_deg`` empty (or 0 for rest lengths).
 ``role`` is ``validation`` for independent references and ``reproduction``
 for the thesis's own results (what this implementation should reproduce).
-The schema is documented, with examples, in ``data/reference/README.md``.
+The schema is documented, with examples, in ``msk_pipeline/resources/reference/README.md``.
 
 Loaders check every row and convert to canonical units (mm, N, deg, 1), so
 the rest of the package never sees metres or radians from a reference file.
@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.errors import MskError
+from msk_pipeline.resources import resource_path
 
 #: Columns of a corridor CSV, in order.  ``line_id``, ``caveat``, ``role`` and ``aggregate`` may be left out.
 CORRIDOR_COLUMNS = ("source", "citation", "movement", "angle_deg", "part", "line_id", "quantity", "aggregate",
@@ -53,12 +54,12 @@ MOVEMENTS = ("abduction", "flexion")
 AGGREGATES = ("each_line", "part_sum", "part_max", "part_mean")
 ROLES = ("validation", "reproduction")
 
-#: Where the vendored references of a source checkout live.
-DEFAULT_REFERENCE_DIR = Path(__file__).resolve().parents[2] / "data" / "reference"
+#: The vendored references, shipped with the package (``msk_pipeline/resources/reference/``).
+DEFAULT_REFERENCE_DIR = resource_path("reference")
 
 SIGN_ELEVATOR = "positive = the line shortens as the arm elevates (elevator); negative = depressor"
 
-#: OpenSim models of data/reference/opensim/ (PROVENANCE.md there): model -> short citation
+#: OpenSim models of the vendored opensim/ (PROVENANCE.md there): model -> short citation
 OPENSIM_MODELS = {
     "MoBL_ARMS_41": "Saul KR et al. (2015) Comput Methods Biomech Biomed Engin 18(13):1445-58; "
                     "Holzbaur KRS, Murray WM, Delp SL (2005) Ann Biomed Eng 33:829-840",
@@ -96,7 +97,7 @@ def validate_corridors(df: pd.DataFrame, *, file: str | Path | None = None) -> p
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
     if missing:
         raise _err(f"missing column(s) {missing}; a corridor CSV needs {list(REQUIRED_COLUMNS)} "
-                   "(see data/reference/README.md)", file, "header")
+                   "(see msk_pipeline/resources/reference/README.md)", file, "header")
     unknown = [c for c in df.columns if c not in CORRIDOR_COLUMNS]
     if unknown:
         raise _err(f"unknown column(s) {unknown}; expected only {list(CORRIDOR_COLUMNS)}", file, "header")
@@ -190,7 +191,7 @@ def opensim_model_curves(folder: str | Path, models=tuple(OPENSIM_MODELS)) -> pd
 
     Columns: ``model, movement, angle_deg, muscle, part, quantity, value``.  MoBL-ARMS DELT3
     lengths in flexion from 56 deg on are dropped (a wrapping artefact of that model with a
-    fixed scapula, see data/reference/opensim/PROVENANCE.md); NaN values are dropped.
+    fixed scapula, see opensim/PROVENANCE.md of the vendored references); NaN values are dropped.
     """
     folder = Path(folder)
     rows = []
@@ -314,3 +315,13 @@ def load_references(*, reference_dir: str | Path | None = DEFAULT_REFERENCE_DIR,
     if not frames:
         return validate_corridors(pd.DataFrame(columns=list(REQUIRED_COLUMNS)))
     return pd.concat(frames, ignore_index=True)
+
+
+#: The processed Seth 2019 EMG of the vendored references (``emg/``)
+EMG_TABLE, EMG_ONSETS = "seth2019_emg_by_elevation.csv", "seth2019_emg_onsets.csv"
+
+
+def emg_references(reference_dir: str | Path = DEFAULT_REFERENCE_DIR) -> list[pd.DataFrame | None]:
+    """The EMG envelopes per elevation bin and the EMG onsets of ``reference_dir/emg`` (None: not there)."""
+    folder = Path(reference_dir) / "emg"
+    return [pd.read_csv(folder / name) if (folder / name).is_file() else None for name in (EMG_TABLE, EMG_ONSETS)]

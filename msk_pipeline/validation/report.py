@@ -13,7 +13,13 @@ import html
 import os
 from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
+
+from msk_pipeline.config.load import Run
+from msk_pipeline.core.crossings import crossed
+from msk_pipeline.resources import resource_path
+from msk_pipeline.validation.metrics import PATH_MODEL_CORRIDOR, PATH_MODEL_METHOD, VERDICT_RULES
 
 CSS = """
 body{font-family:DejaVu Sans,Arial,sans-serif;font-size:13px;max-width:1150px;margin:1em auto;padding:0 1em;color:#222}
@@ -209,3 +215,90 @@ def render_report(c: ReportContent) -> str:
                  "https://simtk.org/projects/thoracoscapular.</p>")
     parts.append("</body></html>\n")
     return "\n".join(parts)
+
+
+# --- what the report says beside the tables --------------------------------------------------------
+
+def reproduction_table(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The rows of ``metrics`` against the thesis's own numbers (role ``reproduction``), thesis_* columns."""
+    r = metrics[metrics["role"] == "reproduction"]
+    cols = ["movement", "part", "line_id", "quantity", "aggregate", "units", "model_value", "ref_value", "ref_min",
+            "ref_max", "verdict", "caveat"]
+    out = r[cols].rename(columns={"ref_value": "thesis_value", "ref_min": "thesis_min", "ref_max": "thesis_max"})
+    return out.reset_index(drop=True)
+
+
+def reference_list(references: pd.DataFrame) -> pd.DataFrame:
+    """One row per reference source: its citation and its caveats."""
+    return references.groupby("source", sort=True).agg(
+        citation=("citation", "first"), caveat=("caveat", lambda s: "; ".join(sorted({c for c in s if c})))
+    ).reset_index()
+
+
+def reproduction_markdown() -> str | None:
+    """The shipped reproduction document (``msk_pipeline/resources/reproduction.md``), None when absent."""
+    path = resource_path("reproduction.md")
+    return path.read_text(encoding="utf-8") if path.is_file() else None
+
+
+def _range(values) -> str:
+    v = np.asarray(values, float)
+    return f"{v.min():+.0f}" if np.isclose(v.min(), v.max(), atol=0.5) else f"{v.min():+.0f} to {v.max():+.0f}"
+
+
+def crossing_headline(run: Run, crossings: pd.DataFrame | None, shares: pd.DataFrame, model_arms: pd.DataFrame,
+                      references: pd.DataFrame) -> list[str]:
+    """What the top of the report says when the run passes a prime mover's torus-plane crossing (else nothing).
+
+    Names the lines and angles, gives every path model's corridor share past the crossing
+    (``moment_arm_corridor_share_past_crossing``) and says which one stays inside the corridor
+    (share >= the ``corridor_agrees`` verdict threshold), with the moment arms at the last angle.
+    """
+    c = crossed(crossings, prime_movers_only=True) if crossings is not None else None
+    if c is None or c.empty:
+        return []
+    m = run.config.movement
+    movement = str(c["movement"].iloc[0])
+    names = ", ".join(f"{r.line_id} ({float(r.crossing_deg):.1f} deg)"
+                      for r in c.sort_values("crossing_deg").itertuples())
+    text = [f"Torus-plane crossing: in this run ({movement}, {m.start_deg:g}-{m.stop_deg:g} deg) the prime movers "
+            f"{names} pass the angle at which their origin crosses their torus plane. Past it the via-point moment "
+            "arm of the subject's data is negative: a geometric property of the data, not of the wrap "
+            "(crossings.csv; docs/interpretation.md, 'Torus-plane crossings')."]
+    past = shares[(shares["quantity"] == "moment_arm_corridor_share_past_crossing") & (shares["part"] == "")
+                  & (shares["movement"] == movement)].sort_values(
+        ["fraction_inside", "sign_agreement", "path_model"], ascending=[False, False, True], kind="stable")
+    if past.empty:
+        return text
+    best = past.iloc[0]
+    score = ["fraction_inside", "sign_agreement"]
+    tied = past[(past[score].fillna(-1) == best[score].fillna(-1)).all(axis=1)]["path_model"].tolist()
+    leaders = " and ".join(tied)
+    listing = ", ".join(f"{r.path_model} {r.fraction_inside:.2f} inside and {r.sign_agreement:.2f} with its sign"
+                        for r in past.itertuples())
+    if best["fraction_inside"] >= VERDICT_RULES["corridor_agrees"]:
+        verdict = (f"{leaders} {'stay' if len(tied) > 1 else 'stays'} inside the published-model corridor past "
+                   "the crossing")
+    else:
+        verdict = (f"no shipped path model stays inside it past the crossing; {leaders} "
+                   f"{'come' if len(tied) > 1 else 'comes'} closest ({best['fraction_inside']:.2f} inside, "
+                   f"{best['sign_agreement']:.2f} with the corridor's sign)")
+    last = float(model_arms.loc[model_arms["movement"] == movement, "angle_deg"].max())
+    refs = references[(references["source"] == PATH_MODEL_CORRIDOR) & (references["quantity"] == "moment_arm")
+                      & (references["movement"] == movement) & np.isclose(references["angle_deg"], last)]
+    own = model_arms["path_model"].iloc[0]
+    at_end = []
+    for part in sorted(set(c["part"])):
+        arms = model_arms[(model_arms["movement"] == movement) & (model_arms["part"] == part)
+                          & np.isclose(model_arms["angle_deg"], last)]
+        models = dict.fromkeys([*tied, own])
+        vals = "; ".join(f"{pm} {_range(arms.loc[arms['path_model'] == pm, 'value'])} mm" for pm in models
+                         if (arms["path_model"] == pm).any())
+        ref = refs[refs["part"] == part]
+        band = f" (corridor {ref['min'].iloc[0]:+.0f} to {ref['max'].iloc[0]:+.0f} mm)" if len(ref) else ""
+        at_end.append(f"{part} lines at {last:g} deg: {vals}{band}")
+    text.append(f"Share of these lines' moment arms inside the pooled corridor of four OpenSim models past their "
+                f"crossing ({int(best['n_points'])} points): {listing}; {verdict}. {'. '.join(at_end)}. "
+                f"Moment arms here: {PATH_MODEL_METHOD}; "
+                "corridor shares per path model are rows of validation.csv (role path_model).")
+    return text

@@ -5,7 +5,7 @@ Pure functions over the run's tables (``lengths.csv``, ``moment_arms.csv``,
 are typed in from Havelkova's thesis, Sections 8.6.1-8.6.2 and Table 9.1, with
 the sentence each one is read from.
 
-Scoring rules (docs/reproduction.md repeats them beside the results):
+Scoring rules (msk_pipeline/resources/reproduction.md repeats them beside the results):
 
 * **Roles** (24 = 12 lines x 2 movements, Section 8.6 "Muscle Moment Arms"):
   the sign of the model's moment arm is checked at every angle.  Hit when it
