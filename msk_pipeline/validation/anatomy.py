@@ -77,7 +77,7 @@ def path_envelope_share(points: np.ndarray, line_ids, line_parts, envelopes: dic
     """
     samples, weights = sample_polyline(points, spacing)
     rows = []
-    for i, (lid, part) in enumerate(zip(line_ids, line_parts)):
+    for i, (lid, part) in enumerate(zip(line_ids, line_parts, strict=True)):
         mesh = envelopes[part]
         ins = _inside(mesh, samples[i])
         out_d = _distance(mesh, samples[i][~ins])
@@ -121,10 +121,9 @@ def bone_penetration(points: np.ndarray, rotation: np.ndarray, bones: dict, *, l
         depth = np.zeros(len(flat))
         if ins.any():
             depth[ins] = _distance(mesh, flat[ins])
-        ins = ins.reshape(n_f, n_l, n_m)
-        depth = depth.reshape(n_f, n_l, n_m)
-        table = dict(index, bone=name, inside_length_mm=(weights * ins).sum(axis=-1).ravel() * 1e3,
-                     max_depth_mm=depth.max(axis=-1).ravel() * 1e3)
+        inside = ins.reshape(n_f, n_l, n_m)
+        table = dict(index, bone=name, inside_length_mm=(weights * inside).sum(axis=-1).ravel() * 1e3,
+                     max_depth_mm=depth.reshape(n_f, n_l, n_m).max(axis=-1).ravel() * 1e3)
         tables.append(pd.DataFrame({c: table[c] for c in cols}))
     if not tables:
         return pd.DataFrame([], columns=cols)

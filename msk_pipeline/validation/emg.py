@@ -488,11 +488,11 @@ def order_agreement(emg_curves: pd.DataFrame, model_curves: pd.DataFrame, *, mov
             continue
         t = kendalltau(a, b).statistic if np.ptp(a) > 0 and np.ptp(b) > 0 else np.nan
         taus.append(t)
-    taus = np.asarray(taus, float)
-    ok = np.isfinite(taus)
-    return {"movement": movement, "n_bins": len(taus),
-            "fraction_same_order": float(np.mean(np.isclose(taus, 1.0))) if len(taus) else float("nan"),
-            "mean_kendall_tau": float(taus[ok].mean()) if ok.any() else float("nan")}
+    tau = np.asarray(taus, float)
+    ok = np.isfinite(tau)
+    return {"movement": movement, "n_bins": len(tau),
+            "fraction_same_order": float(np.mean(np.isclose(tau, 1.0))) if len(tau) else float("nan"),
+            "mean_kendall_tau": float(tau[ok].mean()) if ok.any() else float("nan")}
 
 
 def force_curves_of(forces: pd.DataFrame, *, movement: str) -> pd.DataFrame:

@@ -62,7 +62,8 @@ def model_curves(*, lengths: pd.DataFrame | None = None, moment_arms: pd.DataFra
         return pd.DataFrame(columns=keys + ["quantity", "value"])
     out = pd.concat(frames, ignore_index=True)
     out["angle_deg"] = out["angle_deg"].astype(float)
-    return out.sort_values(["movement", "quantity", "part", "line_id", "angle_deg"], kind="stable").reset_index(drop=True)
+    keys = ["movement", "quantity", "part", "line_id", "angle_deg"]
+    return out.sort_values(keys, kind="stable").reset_index(drop=True)
 
 
 def aggregate_curves(curves: pd.DataFrame, aggregate: str) -> pd.DataFrame:

@@ -12,6 +12,7 @@ and superior as the plot axes.
 from __future__ import annotations
 
 import io
+from typing import Any
 
 import matplotlib
 
@@ -20,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-STYLE = {
+STYLE: dict[Any, Any] = {   # rc keys (matplotlib types them as literals)
     "svg.hashsalt": "msk-pipeline", "svg.fonttype": "path", "font.size": 8, "axes.titlesize": 9,
     "axes.labelsize": 8, "legend.fontsize": 6.5, "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.2,
     "figure.dpi": 100, "savefig.dpi": 110, "axes.spines.top": False, "axes.spines.right": False,
@@ -136,7 +137,7 @@ def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movem
     parts = parts or _parts(sel) or list(PART_ORDER)
     fig, axes = _figure(len(parts))
     refs = references[(references["movement"] == movement) & (references["quantity"] == quantity)]
-    for ax, part in zip(axes[0], parts):
+    for ax, part in zip(axes[0], parts, strict=True):
         ax.set_title(f"{part}: {PART_NAMES.get(part, part)}")
         _bands(ax, refs, part, sources, sel["angle_deg"].max() if len(sel) else 90)
         for k, src in enumerate(point_sources or []):
@@ -148,7 +149,7 @@ def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movem
                         ms=3, capsize=2, color=REF_COLOURS[(k + 3) % len(REF_COLOURS)], label=f"{src} (mean, band)")
         p = sel[sel["part"] == part]
         lines = sorted(p["line_id"].unique())
-        for lid, col in zip(lines, _line_colours(len(lines), part)):
+        for lid, col in zip(lines, _line_colours(len(lines), part), strict=True):
             c = p[p["line_id"] == lid].sort_values("angle_deg")
             ax.plot(c["angle_deg"], c["value"], color=col, lw=1.0, label=lid)
             _mark_crossings(ax, c, lid, (crossings or {}).get(lid), col)
@@ -189,7 +190,7 @@ def versus_path_models(curves: pd.DataFrame, others: pd.DataFrame, *, movement: 
     fig, axes = _figure(len(parts))
     refs = None if references is None else references[(references["movement"] == movement)
                                                       & (references["quantity"] == quantity)]
-    for ax, part in zip(axes[0], parts):
+    for ax, part in zip(axes[0], parts, strict=True):
         ax.set_title(f"{part}: {PART_NAMES.get(part, part)}")
         if refs is not None:
             _bands(ax, refs, part, sources, sel["angle_deg"].max() if len(sel) else 90, first_colour=1)
@@ -223,7 +224,7 @@ def emg_versus_force(emg_curves: dict[str, pd.DataFrame], model_curves: dict[str
     """
     movements = ["abduction", "flexion"]
     fig, axes = _figure(2, width=8.0)
-    for ax, mov in zip(axes[0], movements):
+    for ax, mov in zip(axes[0], movements, strict=True):
         ax.set_title(f"{part} in {mov}")
         e = emg_curves.get(mov)
         m = model_curves.get(mov)
@@ -275,8 +276,8 @@ def _to_plot(p):
 
 
 def _draw_model(ax, points, tori_g, parts, meshes=None, humerus_axis=None):
-    for name, (verts, faces) in (meshes or {}).items():
-        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    for verts, faces in (meshes or {}).values():
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
         faces = np.asarray(faces)
         step = max(1, len(faces) // 2500)
         tri = _to_plot(np.asarray(verts)[faces[::step]]) * 1000
@@ -365,7 +366,7 @@ def torus_cross_section(torus_h_mm, radius_mm, parts, line_ids, *, ellipse=None,
     fig, axes = _figure(1, width=5.0, height=5.0)
     ax = axes[0, 0]
     t = np.asarray(torus_h_mm, float)
-    for i, (part, lid) in enumerate(zip(parts, line_ids)):
+    for i, (part, lid) in enumerate(zip(parts, line_ids, strict=True)):
         col = PART_COLOURS.get(part, MODEL_COLOUR)
         ax.scatter(t[i, 0], t[i, 1], color=col, marker="x", s=20)
         ax.add_patch(matplotlib.patches.Circle((t[i, 0], t[i, 1]), radius_mm[i], fill=False, color=col, lw=0.5,
@@ -395,7 +396,7 @@ def attachments_view(origins_g_mm, insertions_h_mm, parts, line_ids, *, title: s
     """Attachment clusters: origins (global frame, top view) and insertions (humerus frame, lateral view)."""
     fig, axes = _figure(2, width=8.0, height=4.0)
     o, ins = np.asarray(origins_g_mm, float), np.asarray(insertions_h_mm, float)
-    for i, (part, lid) in enumerate(zip(parts, line_ids)):
+    for i, (part, lid) in enumerate(zip(parts, line_ids, strict=True)):
         col = PART_COLOURS.get(part, MODEL_COLOUR)
         axes[0, 0].scatter(o[i, 0], -o[i, 2], color=col, s=12)
         axes[0, 0].annotate(lid, (o[i, 0], -o[i, 2]), fontsize=6, xytext=(2, 2), textcoords="offset points")

@@ -82,6 +82,40 @@ def _err(message: str, file, field: str | None = None) -> MskError:
     return MskError(message, file=None if file is None else str(file), field=field)
 
 
+#: The checks of each corridor row, in order: (field, is the row wrong, what the error says)
+_ROW_CHECKS = (
+    ("source", lambda r: not r.source, lambda r: "source is empty, expected a short id"),
+    ("citation", lambda r: not r.citation, lambda r: "citation is empty, expected the published reference"),
+    ("movement", lambda r: r.movement not in MOVEMENTS,
+     lambda r: f"movement {r.movement!r}, expected one of {list(MOVEMENTS)}"),
+    ("part", lambda r: not r.part and not r.line_id,
+     lambda r: "part and line_id are both empty, expected a part (AC, CL, SC) or a line id"),
+    ("quantity", lambda r: r.quantity not in QUANTITIES,
+     lambda r: f"quantity {r.quantity!r}, expected one of {list(QUANTITIES)}"),
+    ("aggregate", lambda r: r.aggregate not in AGGREGATES,
+     lambda r: f"aggregate {r.aggregate!r}, expected one of {list(AGGREGATES)}"),
+    ("role", lambda r: r.role not in ROLES, lambda r: f"role {r.role!r}, expected one of {list(ROLES)}"),
+    ("units", lambda r: r.units not in UNITS, lambda r: f"units {r.units!r}, expected one of {list(UNITS)}"),
+    ("units", lambda r: UNITS[r.units][0] != QUANTITIES[r.quantity],
+     lambda r: f"units {r.units!r} do not fit quantity {r.quantity!r} (expected a unit of {QUANTITIES[r.quantity]})"),
+    ("sign_convention", lambda r: not r.sign_convention,
+     lambda r: "sign_convention is empty, expected e.g. 'n/a' or how + is defined"),
+)
+
+
+def _numbers(column: pd.Series, file, name: str) -> pd.Series:
+    """A column as finite floats or NaN (empty cells); an error names the first cell that is neither."""
+    values = pd.to_numeric(column, errors="coerce")
+    bad = values.isna() & column.notna() & (column.astype(str).str.strip() != "")
+    if bad.any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise _err(f"{column.iloc[i]!r} is not a number", file, f"row {i + 2}.{name}")
+    if np.isinf(values).any():
+        i = int(np.flatnonzero(np.isinf(values.to_numpy()))[0])
+        raise _err("is infinite, expected a finite number or empty", file, f"row {i + 2}.{name}")
+    return values.astype(float)
+
+
 def validate_corridors(df: pd.DataFrame, *, file: str | Path | None = None) -> pd.DataFrame:
     """Check a corridor table and return it in canonical units with all columns.
 
@@ -109,41 +143,11 @@ def validate_corridors(df: pd.DataFrame, *, file: str | Path | None = None) -> p
                 "sign_convention", "caveat", "role"):
         out[col] = out[col].astype(object).where(out[col].notna(), "").astype(str).str.strip()
     for i, row in enumerate(out.itertuples(index=False)):
-        where = f"row {i + 2}"          # +1 header, +1 one-based
-        if not row.source:
-            raise _err("source is empty, expected a short id", file, f"{where}.source")
-        if not row.citation:
-            raise _err("citation is empty, expected the published reference", file, f"{where}.citation")
-        if row.movement not in MOVEMENTS:
-            raise _err(f"movement {row.movement!r}, expected one of {list(MOVEMENTS)}", file, f"{where}.movement")
-        if not row.part and not row.line_id:
-            raise _err("part and line_id are both empty, expected a part (AC, CL, SC) or a line id",
-                       file, f"{where}.part")
-        if row.quantity not in QUANTITIES:
-            raise _err(f"quantity {row.quantity!r}, expected one of {list(QUANTITIES)}", file, f"{where}.quantity")
-        if row.aggregate not in AGGREGATES:
-            raise _err(f"aggregate {row.aggregate!r}, expected one of {list(AGGREGATES)}", file,
-                       f"{where}.aggregate")
-        if row.role not in ROLES:
-            raise _err(f"role {row.role!r}, expected one of {list(ROLES)}", file, f"{where}.role")
-        if row.units not in UNITS:
-            raise _err(f"units {row.units!r}, expected one of {list(UNITS)}", file, f"{where}.units")
-        if UNITS[row.units][0] != QUANTITIES[row.quantity]:
-            raise _err(f"units {row.units!r} do not fit quantity {row.quantity!r} (expected a unit of "
-                       f"{QUANTITIES[row.quantity]})", file, f"{where}.units")
-        if not row.sign_convention:
-            raise _err("sign_convention is empty, expected e.g. 'n/a' or how + is defined", file,
-                       f"{where}.sign_convention")
+        for field, wrong, message in _ROW_CHECKS:
+            if wrong(row):
+                raise _err(message(row), file, f"row {i + 2}.{field}")          # +1 header, +1 one-based
     for col in ("angle_deg", "min", "max", "mean"):
-        values = pd.to_numeric(out[col], errors="coerce")
-        bad = values.isna() & out[col].notna() & (out[col].astype(str).str.strip() != "")
-        if bad.any():
-            i = int(np.flatnonzero(bad.to_numpy())[0])
-            raise _err(f"{out[col].iloc[i]!r} is not a number", file, f"row {i + 2}.{col}")
-        if np.isinf(values).any():
-            i = int(np.flatnonzero(np.isinf(values.to_numpy()))[0])
-            raise _err("is infinite, expected a finite number or empty", file, f"row {i + 2}.{col}")
-        out[col] = values.astype(float)
+        out[col] = _numbers(out[col], file, col)
     no_value = out[["min", "max", "mean"]].isna().all(axis=1)
     if no_value.any():
         i = int(np.flatnonzero(no_value.to_numpy())[0])
@@ -205,7 +209,7 @@ def opensim_model_curves(folder: str | Path, models=tuple(OPENSIM_MODELS)) -> pd
             raise _err(f"missing columns {sorted(need - set(df.columns))}", path, "header")
         df = df.sort_values(["movement", "muscle", "angle_deg"], kind="stable")
         rest = df[df["angle_deg"] == 0].set_index(["movement", "muscle"])["length_m"]
-        l0 = pd.Series(list(zip(df["movement"], df["muscle"]))).map(rest.to_dict()).to_numpy(float)
+        l0 = pd.Series(list(zip(df["movement"], df["muscle"], strict=True))).map(rest.to_dict()).to_numpy(float)
         artefact = ((df["model"] == "MoBL_ARMS_41") & (df["muscle"] == "DELT3") & (df["movement"] == "flexion")
                     & (df["angle_deg"] >= 56)).to_numpy()
         base = df[["model", "movement", "angle_deg", "muscle", "part"]].reset_index(drop=True)

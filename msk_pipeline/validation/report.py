@@ -24,7 +24,8 @@ from msk_pipeline.validation.metrics import PATH_MODEL_CORRIDOR, PATH_MODEL_METH
 CSS = """
 body{font-family:DejaVu Sans,Arial,sans-serif;font-size:13px;max-width:1150px;margin:1em auto;padding:0 1em;color:#222}
 h1{font-size:22px}h2{font-size:18px;border-bottom:1px solid #ccc;margin-top:1.6em}h3{font-size:15px}
-table{border-collapse:collapse;margin:.5em 0;font-size:11.5px}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
+table{border-collapse:collapse;margin:.5em 0;font-size:11.5px}\
+td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
 th{background:#f0f0f0}td.l,th.l{text-align:left}.agrees{background:#d8f0d8}.partly{background:#fbf0c8}
 .disagrees{background:#f6d2d2}.caveat{color:#8a5a00;font-size:11px}figure{margin:1em 0}
 figure img{max-width:100%;border:1px solid #eee}figcaption{font-size:12px;color:#444}pre{background:#f7f7f7;
@@ -69,8 +70,8 @@ def report_date() -> str:
     """ISO date of the report: from ``SOURCE_DATE_EPOCH`` when set (reproducible builds), else today (UTC)."""
     epoch = os.environ.get("SOURCE_DATE_EPOCH")
     if epoch and epoch.strip().isdigit():
-        return _dt.datetime.fromtimestamp(int(epoch), tz=_dt.timezone.utc).date().isoformat()
-    return _dt.datetime.now(tz=_dt.timezone.utc).date().isoformat()
+        return _dt.datetime.fromtimestamp(int(epoch), tz=_dt.UTC).date().isoformat()
+    return _dt.datetime.now(tz=_dt.UTC).date().isoformat()
 
 
 def table_html(df: pd.DataFrame | None, *, max_rows: int = 400, digits: int = 3) -> str:
@@ -88,7 +89,7 @@ def table_html(df: pd.DataFrame | None, *, max_rows: int = 400, digits: int = 3)
     body = []
     for row in shown.itertuples(index=False):
         cells = []
-        for c, v in zip(cols, row):
+        for v in row:
             if isinstance(v, float):
                 text = "" if pd.isna(v) else f"{v:.{digits}g}" if abs(v) < 1e-3 and v != 0 else f"{v:.{digits}f}"
                 cells.append(f"<td>{text}</td>")
@@ -105,7 +106,9 @@ def table_html(df: pd.DataFrame | None, *, max_rows: int = 400, digits: int = 3)
 
 def markdown_html(text: str) -> str:
     """A very small Markdown subset (headings, pipe tables, paragraphs, code spans) as HTML."""
-    out, table, para = [], [], []
+    out: list[str] = []
+    table: list[str] = []
+    para: list[str] = []
 
     def flush_para():
         if para:
