@@ -26,7 +26,8 @@ def bp3d(tmp_path_factory):
     from msk_pipeline.config import load_run_config
     from msk_pipeline.io.manifest import RunFolder
     from msk_pipeline.io.meshes import load_mesh, mesh_bytes
-    from msk_pipeline.stages.attachments import mesh_name, run_attachments
+    from msk_pipeline.mesh.jobs import mesh_name
+    from msk_pipeline.stages.attachments import run_attachments
     from msk_pipeline.stages.tori import run_tori
 
     run = load_run_config(CONFIGS / "bodyparts3d_abduction.yaml")

@@ -125,7 +125,8 @@ def bp3d_model(tmp_path_factory):
     from msk_pipeline.config import load_run_config
     from msk_pipeline.io.manifest import RunFolder
     from msk_pipeline.io.meshes import load_mesh, mesh_bytes
-    from msk_pipeline.stages.attachments import mesh_name, run_attachments
+    from msk_pipeline.mesh.jobs import mesh_name
+    from msk_pipeline.stages.attachments import run_attachments
     from msk_pipeline.model.build import build_model
     from msk_pipeline.stages.inputs import read_front_end
     from msk_pipeline.stages.tori import run_tori

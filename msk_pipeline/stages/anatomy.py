@@ -14,7 +14,7 @@ import numpy as np
 from msk_pipeline.config.load import Run
 from msk_pipeline.io.manifest import RunFolder
 from msk_pipeline.io.meshes import mesh_from_bytes
-from msk_pipeline.stages.clean_mesh import BONES, mesh_name
+from msk_pipeline.mesh.jobs import BONES, mesh_name
 from msk_pipeline.stages.clean_mesh import STAGE as CLEAN_STAGE
 
 

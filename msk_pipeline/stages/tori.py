@@ -29,7 +29,8 @@ from msk_pipeline.mesh.attachments import assign_tori
 from msk_pipeline.mesh.frames import ShoulderFrames
 from msk_pipeline.mesh.sections import (bone_section, part_section, section_ellipse, section_polygon,
                                         torus_centres, torus_radii)
-from msk_pipeline.stages.attachments import STAGE as ATT_STAGE, MeshReader, mesh_name
+from msk_pipeline.mesh.jobs import mesh_name
+from msk_pipeline.stages.attachments import STAGE as ATT_STAGE, MeshReader
 
 STAGE = "tori"
 #: A torus whose radius (height of the origin above the torus plane) is below this is refused.
