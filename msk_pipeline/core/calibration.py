@@ -39,8 +39,8 @@ def with_origin_offset(model: ShoulderModel, dy_m: float) -> ShoulderModel:
     return moved.replace(torus_radius=np.abs(model.torus_h[:, 2] - moved.origin_rest_h[:, 2]))
 
 
-def fit_origin_offset(model_literal: ShoulderModel, targets_m: dict = TABLE_9_2_MEAN_M,
-                      bounds_m=(0.0, 0.1)) -> OffsetFit:
+def fit_origin_offset(model_literal: ShoulderModel, targets_m: dict[str, float] = TABLE_9_2_MEAN_M,
+                      bounds_m: tuple[float, float] = (0.0, 0.1)) -> OffsetFit:
     """Least-squares vertical offset of all origins against the part means of Table 9.2.
 
     ``model_literal`` is the model with the literal Table 8.2 origins; the
@@ -48,7 +48,7 @@ def fit_origin_offset(model_literal: ShoulderModel, targets_m: dict = TABLE_9_2_
     """
     parts = [p for p in model_literal.part_ids if p in targets_m]
 
-    def cost(dy):
+    def cost(dy: float) -> float:
         m = with_origin_offset(model_literal, dy)
         means = part_means(m, rest_lengths(m))
         return sum((means[p] - targets_m[p]) ** 2 for p in parts)

@@ -21,12 +21,27 @@ action, ``(r x u) . axis``, + elevates) is positive at the first frame of the mo
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import pandas as pd
 
 from msk_pipeline.core.kinematics import Kinematics
 from msk_pipeline.core.model import ShoulderModel
+
+if TYPE_CHECKING:
+    from msk_pipeline.core.paths import PathResult
+
+
+class RunResult(Protocol):
+    """What :func:`crossings_table` reads of a simulation result."""
+
+    @property
+    def model(self) -> ShoulderModel: ...
+    @property
+    def kinematics(self) -> Kinematics: ...
+    @property
+    def paths(self) -> PathResult: ...
 
 #: spacing of the samples that bracket the sign changes, deg
 SAMPLE_STEP_DEG = 0.1
@@ -87,7 +102,7 @@ def crossings_frame(model: ShoulderModel, kin: Kinematics, moment_arm_start_m: n
     c = torus_plane_crossings(model, kin)
     arm = np.asarray(moment_arm_start_m, dtype=float)
     rows = []
-    for j, (lid, part) in enumerate(zip(model.line_ids, model.line_parts)):
+    for j, (lid, part) in enumerate(zip(model.line_ids, model.line_parts, strict=True)):
         base = {"movement": kin.movement, "line_id": lid, "part": part,
                 "height_start_mm": c.height_start_m[j] * 1e3, "height_end_mm": c.height_end_m[j] * 1e3,
                 "moment_arm_start_mm": arm[j] * 1e3, "prime_mover": bool(arm[j] > 0)}
@@ -100,7 +115,7 @@ def crossings_frame(model: ShoulderModel, kin: Kinematics, moment_arm_start_m: n
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
-def crossings_table(result) -> pd.DataFrame:
+def crossings_table(result: RunResult) -> pd.DataFrame:
     """crossings.csv of a simulation result (``model``, ``kinematics``, ``paths`` of the run)."""
     kin = result.kinematics
     return crossings_frame(result.model, kin, result.paths.arms[0] @ kin.axis)

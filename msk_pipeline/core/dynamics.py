@@ -17,12 +17,13 @@ acceleration of the humerus.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.core.model import Segment
 from msk_pipeline.errors import InputError
 
 
-def gravity_vector(gravity_m_s2) -> np.ndarray:
+def gravity_vector(gravity_m_s2: float) -> np.ndarray:
     """Global gravity acceleration (3,) in m/s^2: a magnitude along -Y, or a 3-vector as given."""
     g = np.asarray(gravity_m_s2, dtype=float)
     if g.shape == ():
@@ -32,7 +33,7 @@ def gravity_vector(gravity_m_s2) -> np.ndarray:
     return g
 
 
-def inertia_about_gh(segment: Segment, gh_h) -> np.ndarray:
+def inertia_about_gh(segment: Segment, gh_h: ArrayLike) -> np.ndarray:
     """Inertia tensor (3, 3) about the GH centre in the humerus frame, kg m^2 (parallel axis).
 
     >>> import numpy as np
@@ -44,7 +45,8 @@ def inertia_about_gh(segment: Segment, gh_h) -> np.ndarray:
     return np.asarray(segment.inertia_cog, dtype=float) + segment.mass * (d @ d * np.eye(3) - np.outer(d, d))
 
 
-def required_moment(rotation, omega, alpha, segment: Segment, gh_h, gravity_m_s2=9.81) -> np.ndarray:
+def required_moment(rotation: ArrayLike, omega: ArrayLike, alpha: ArrayLike, segment: Segment, gh_h: ArrayLike,
+                    gravity_m_s2: float = 9.81) -> np.ndarray:
     """Global moment (F, 3) in N m that the muscles must produce about the GH centre.
 
     Parameters
@@ -82,8 +84,8 @@ def required_moment(rotation, omega, alpha, segment: Segment, gh_h, gravity_m_s2
     return h_dot - np.cross(r_cog, weight)
 
 
-def joint_reaction_force(rotation, omega, alpha, segment: Segment, gh_h, line_forces_n, line_dirs,
-                         gravity_m_s2=9.81) -> np.ndarray:
+def joint_reaction_force(rotation: ArrayLike, omega: ArrayLike, alpha: ArrayLike, segment: Segment, gh_h: ArrayLike,
+                         line_forces_n: ArrayLike, line_dirs: ArrayLike, gravity_m_s2: float = 9.81) -> np.ndarray:
     """Force (F, 3) in N that the scapula exerts on the humerus at the GH centre, global frame.
 
     Newton's equation of the humerus: ``m a_COG = sum_i T_i u_i + m g + F_joint`` with the

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
 from msk_pipeline.core import hill as hill_model
 from msk_pipeline.core.dynamics import joint_reaction_force, required_moment
@@ -81,7 +82,7 @@ def _share(part_nm: np.ndarray, whole_nm: np.ndarray) -> np.ndarray:
     return np.divide(np.linalg.norm(part_nm, axis=-1), whole, out=np.zeros_like(whole), where=whole > 0)
 
 
-def line_velocities(time_s, lengths_m) -> np.ndarray:
+def line_velocities(time_s: ArrayLike, lengths_m: ArrayLike) -> np.ndarray:
     """``dL/dt`` (F, n) in m/s on a possibly non-uniform, strictly increasing time grid.
 
     Second-order finite differences (``numpy.gradient``); zero for a single frame.
@@ -98,7 +99,7 @@ def line_velocities(time_s, lengths_m) -> np.ndarray:
     return np.gradient(L, t, axis=0, edge_order=2 if t.shape[0] >= 3 else 1)
 
 
-def chain_rule_velocities(angles_deg, lengths_m, elevation_rate_rad_s) -> np.ndarray:
+def chain_rule_velocities(angles_deg: ArrayLike, lengths_m: ArrayLike, elevation_rate_rad_s: ArrayLike) -> np.ndarray:
     """``dL/dt = dL/dtheta * dtheta/dt`` (F, n) for a movement sampled in its elevation angle.
 
     ``dL/dtheta`` by second-order differences on the angle grid, the rate from the
@@ -144,7 +145,8 @@ def derived_parameters(model: ShoulderModel) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["name", "part", "value", "unit"])
 
 
-def _check(time_s, rotation, omega, alpha, lengths, arms, n):
+def _check(time_s: ArrayLike, rotation: ArrayLike, omega: ArrayLike, alpha: ArrayLike, lengths: ArrayLike,
+           arms: ArrayLike, n: int) -> tuple[np.ndarray, ...]:
     t = np.asarray(time_s, dtype=float)
     if t.ndim != 1 or t.size == 0:
         raise InputError(f"expected a non-empty 1-D time grid, got shape {t.shape}", field="time_s")
@@ -165,10 +167,12 @@ def _check(time_s, rotation, omega, alpha, lengths, arms, n):
     return t, L, a
 
 
-def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_m, arms, *,
-                  gravity_m_s2=9.81, cost_exponent=3.0, enforce="all", axis=None,
-                  reserve_weight=1.0e6, reserve_tol_nm=1.0e-3,
-                  include_passive=True, action_dir=None, velocities_m_s=None) -> ForceResult:
+def muscle_forces(model: ShoulderModel, time_s: ArrayLike, rotation: ArrayLike, omega: ArrayLike,
+                  alpha: ArrayLike, lengths_m: ArrayLike, arms: ArrayLike, *,
+                  gravity_m_s2: float = 9.81, cost_exponent: float = 3.0, enforce: str = "all",
+                  axis: ArrayLike | None = None, reserve_weight: float = 1.0e6, reserve_tol_nm: float = 1.0e-3,
+                  include_passive: bool = True, action_dir: ArrayLike | None = None,
+                  velocities_m_s: ArrayLike | None = None) -> ForceResult:
     """Hill forces, required moment and optimal active forces for a movement.
 
     Parameters

@@ -17,10 +17,12 @@ import numpy as np
 
 from msk_pipeline.core.model import HillParameters
 
+#: a scalar or an array of them (the functions broadcast)
+Num = np.ndarray | float
 
 # --- derived parameters (Table 8.7) -------------------------------------------------------
 
-def c_short(c_fast):
+def c_short(c_fast: Num) -> np.ndarray:
     """Hill shape parameter for shortening, Eq. 8.4: ``0.1 + 0.4 C_fast``.
 
     >>> round(float(c_short(0.467)), 4)
@@ -29,7 +31,7 @@ def c_short(c_fast):
     return 0.1 + 0.4 * np.asarray(c_fast, dtype=float)
 
 
-def c_leng(c_mvl, c_short_value):
+def c_leng(c_mvl: Num, c_short_value: Num) -> np.ndarray:
     """Lengthening shape parameter, Eq. 6.10: ``(C_mvl - 1) / (1 + 1 / C_short)``.
 
     Chosen so that the slope of ``F_v`` is continuous at ``v_n = 0``.
@@ -41,7 +43,7 @@ def c_leng(c_mvl, c_short_value):
     return (np.asarray(c_mvl, dtype=float) - 1.0) / (1.0 + 1.0 / cs)
 
 
-def v_max(l_fib, c_fast):
+def v_max(l_fib: Num, c_fast: Num) -> np.ndarray:
     """Maximal shortening velocity in m/s, Eq. 6.11: ``2 l_fib + 8 l_fib C_fast`` (l_fib in m).
 
     >>> round(float(v_max(0.108, 0.467)), 4)
@@ -51,7 +53,7 @@ def v_max(l_fib, c_fast):
     return 2.0 * l_fib + 8.0 * l_fib * np.asarray(c_fast, dtype=float)
 
 
-def k_de(f_max, l_opt):
+def k_de(f_max: Num, l_opt: Num) -> np.ndarray:
     """Dashpot coefficient in N s/m, Eq. 8.7 read as ``0.3 F_max 0.25 / (l_opt 2.25)``.
 
     ``F_max`` in N, ``l_opt`` in m (the reading of seed/README; it reproduces Table 8.7).
@@ -81,7 +83,7 @@ def derive(hill: HillParameters) -> DerivedHill:
 
 # --- characteristics ----------------------------------------------------------------------
 
-def force_length(length_m, f_max, l_opt, c_sh):
+def force_length(length_m: Num, f_max: Num, l_opt: Num, c_sh: Num) -> np.ndarray:
     """Active force-length characteristic in N, Eq. 6.8 (includes ``F_max``).
 
     ``F_max exp(-((L / L_opt - 1) / C_sh)^2)``.
@@ -93,7 +95,8 @@ def force_length(length_m, f_max, l_opt, c_sh):
     return np.asarray(f_max, dtype=float) * np.exp(-x * x)
 
 
-def force_velocity(velocity_m_s, v_max_m_s, c_short_value, c_leng_value, c_mvl):
+def force_velocity(velocity_m_s: Num, v_max_m_s: Num, c_short_value: Num,
+                   c_leng_value: Num, c_mvl: Num) -> np.ndarray:
     """Force-velocity factor (dimensionless), Eq. 6.9, with ``v_n = v / v_max``.
 
     0 for ``v_n <= -1``; ``C_short (1 + v_n) / (C_short - v_n)`` for ``-1 < v_n <= 0``;
@@ -114,7 +117,7 @@ def force_velocity(velocity_m_s, v_max_m_s, c_short_value, c_leng_value, c_mvl):
     return out
 
 
-def passive_force(length_m, f_max, c_pe, l_ofib, pe_max):
+def passive_force(length_m: Num, f_max: Num, c_pe: Num, l_ofib: Num, pe_max: Num) -> np.ndarray:
     """Passive parallel-element force in N, Eq. 6.12; zero for ``L <= L_ofib`` (Section 8.4).
 
     ``F_max / (exp(C_PE) - 1) (exp(C_PE x / (L_ofib PE_max)) - 1)`` with ``x = L - L_ofib``;
@@ -128,7 +131,7 @@ def passive_force(length_m, f_max, c_pe, l_ofib, pe_max):
     return np.asarray(f_max, dtype=float) / np.expm1(c_pe) * np.expm1(c_pe * x / (l_ofib * pe_max))
 
 
-def damping_force(velocity_m_s, k_de_n_s_m):
+def damping_force(velocity_m_s: Num, k_de_n_s_m: Num) -> np.ndarray:
     """Damping force in N, Eq. 6.13: ``k_DE v`` (negative while the line shortens)."""
     return np.asarray(k_de_n_s_m, dtype=float) * np.asarray(velocity_m_s, dtype=float)
 
@@ -144,7 +147,7 @@ class HillForces:
     damping_n: np.ndarray         # F_DE, N
 
 
-def hill_forces(lengths_m, velocities_m_s, hill: HillParameters) -> HillForces:
+def hill_forces(lengths_m: Num, velocities_m_s: Num, hill: HillParameters) -> HillForces:
     """Active capacity, passive and damping forces of every line at lengths and velocities.
 
     ``lengths_m`` and ``velocities_m_s`` have shape (F, n) (or anything ending in n);

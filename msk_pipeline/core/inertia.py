@@ -16,6 +16,7 @@ about its centre, which is what Eqs. 5.33-5.35 subtract layer by layer.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -36,8 +37,9 @@ class Layer:
     density_kg_m3: float | None = None
 
 
-def _as_layer(value, name: str) -> Layer:
+def _as_layer(value: Any, name: str) -> Layer:
     """A (a, b, l[, rho]) sequence or an object with ``a_m, b_m, l_m[, density_kg_m3]``."""
+    vals: tuple[Any, ...]
     if hasattr(value, "a_m"):
         vals = (value.a_m, value.b_m, value.l_m, getattr(value, "density_kg_m3", None))
     else:
@@ -45,16 +47,17 @@ def _as_layer(value, name: str) -> Layer:
         vals += (None,) * (4 - len(vals))
         if len(vals) != 4:
             raise InputError("expected (a_m, b_m, l_m, density_kg_m3)", field=f"segment.{name}")
-    a, b, l, rho = vals
-    for key, v in (("a_m", a), ("b_m", b), ("l_m", l)):
+    a, b, length, rho = vals
+    for key, v in (("a_m", a), ("b_m", b), ("l_m", length)):
         if v is None or not np.isfinite(v) or v <= 0:
             raise InputError(f"{key} must be a positive finite number, got {v}", field=f"segment.{name}")
     if rho is not None and (not np.isfinite(rho) or rho <= 0):
         raise InputError(f"density_kg_m3 must be positive, got {rho}", field=f"segment.{name}")
-    return Layer(float(a), float(b), float(l), None if rho is None else float(rho))
+    return Layer(float(a), float(b), float(length), None if rho is None else float(rho))
 
 
-def solid_elliptic_cylinder(a_m: float, b_m: float, l_m: float, density_kg_m3: float):
+def solid_elliptic_cylinder(a_m: float, b_m: float, l_m: float,
+                            density_kg_m3: float) -> tuple[float, tuple[float, float, float]]:
     """Mass (kg) and principal inertia (Ixx, Iyy, Izz) in kg m^2 of a solid elliptic cylinder.
 
     About its centre; x along ``a``, y along ``b``, z along the axis.
@@ -69,7 +72,7 @@ def solid_elliptic_cylinder(a_m: float, b_m: float, l_m: float, density_kg_m3: f
                m * (a_m**2 + b_m**2) / 4.0)
 
 
-def segment_from_layers(skin, soft_tissue, bone, canal) -> tuple[Segment, pd.DataFrame]:
+def segment_from_layers(skin: Any, soft_tissue: Any, bone: Any, canal: Any) -> tuple[Segment, pd.DataFrame]:
     """Segment mass and inertia about the COG (humerus frame) from four nested cylinders.
 
     Each argument is ``(a_m, b_m, l_m, density_kg_m3)`` or an object with those
@@ -85,18 +88,19 @@ def segment_from_layers(skin, soft_tissue, bone, canal) -> tuple[Segment, pd.Dat
     >>> round(seg.mass, 3), list(table["layer"])
     (3.051, ['skin', 'soft_tissue', 'bone', 'total'])
     """
-    layers = [_as_layer(v, n) for v, n in zip((skin, soft_tissue, bone, canal), LAYER_NAMES)]
-    for outer, inner, n_out, n_in in zip(layers, layers[1:], LAYER_NAMES, LAYER_NAMES[1:]):
+    layers = [_as_layer(v, n) for v, n in zip((skin, soft_tissue, bone, canal), LAYER_NAMES, strict=True)]
+    for outer, inner, n_out, n_in in zip(layers, layers[1:], LAYER_NAMES, LAYER_NAMES[1:], strict=False):
         if inner.a_m > outer.a_m or inner.b_m > outer.b_m or inner.l_m > outer.l_m:
             raise InputError(f"layer {n_in} (a, b, l) must fit inside layer {n_out}",
                            field=f"segment.{n_in}")
-    for layer, name in zip(layers[:3], LAYER_NAMES[:3]):
+    densities = []
+    for layer, name in zip(layers[:3], LAYER_NAMES[:3], strict=True):
         if layer.density_kg_m3 is None:
             raise InputError("density_kg_m3 is required", field=f"segment.{name}")
+        densities.append(layer.density_kg_m3)
 
     rows = []
-    for outer, inner, name in zip(layers[:3], layers[1:], LAYER_NAMES[:3]):
-        rho = outer.density_kg_m3
+    for outer, inner, name, rho in zip(layers[:3], layers[1:], LAYER_NAMES[:3], densities, strict=True):
         m_o, i_o = solid_elliptic_cylinder(outer.a_m, outer.b_m, outer.l_m, rho)
         m_i, i_i = solid_elliptic_cylinder(inner.a_m, inner.b_m, inner.l_m, rho)
         rows.append({"layer": name, "mass_kg": m_o - m_i,

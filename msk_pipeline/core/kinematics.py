@@ -8,11 +8,12 @@ Orientation by Z-X-Z Euler angles (Eqs. 5.5-5.9), angular velocity
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.errors import InputError
 
 
-def euler_zxz_matrix(phi, theta, psi) -> np.ndarray:
+def euler_zxz_matrix(phi: ArrayLike, theta: ArrayLike, psi: ArrayLike) -> np.ndarray:
     """Rotation matrix A = A1(phi) A2(theta) A3(psi) of Eq. 5.9, shape (..., 3, 3).
 
     >>> import numpy as np
@@ -37,7 +38,7 @@ def euler_zxz_matrix(phi, theta, psi) -> np.ndarray:
     return A
 
 
-def g_matrix(phi, theta) -> np.ndarray:
+def g_matrix(phi: ArrayLike, theta: ArrayLike) -> np.ndarray:
     """G of Eq. 5.20 (global angular velocity per Euler-angle rate), shape (..., 3, 3)."""
     phi, theta = np.broadcast_arrays(np.asarray(phi, float), np.asarray(theta, float))
     G = np.zeros(phi.shape + (3, 3))
@@ -50,7 +51,7 @@ def g_matrix(phi, theta) -> np.ndarray:
     return G
 
 
-def g_dot_matrix(phi, theta, phi_dot, theta_dot) -> np.ndarray:
+def g_dot_matrix(phi: ArrayLike, theta: ArrayLike, phi_dot: ArrayLike, theta_dot: ArrayLike) -> np.ndarray:
     """Time derivative of G (Eq. 5.20), shape (..., 3, 3)."""
     phi, theta, phi_dot, theta_dot = np.broadcast_arrays(
         *(np.asarray(x, float) for x in (phi, theta, phi_dot, theta_dot)))
@@ -63,7 +64,7 @@ def g_dot_matrix(phi, theta, phi_dot, theta_dot) -> np.ndarray:
     return Gd
 
 
-def g_bar_matrix(theta, psi) -> np.ndarray:
+def g_bar_matrix(theta: ArrayLike, psi: ArrayLike) -> np.ndarray:
     """G_bar = A^T G of Eq. 5.24 (local angular velocity per Euler-angle rate)."""
     theta, psi = np.broadcast_arrays(np.asarray(theta, float), np.asarray(psi, float))
     Gb = np.zeros(theta.shape + (3, 3))
@@ -112,7 +113,7 @@ def elevation_axis(kind: str, plane_deg: float | None = None) -> np.ndarray:
     return np.array([np.sin(g), 0.0, np.cos(g)])
 
 
-def axis_angle_matrix(axis: np.ndarray, angle) -> np.ndarray:
+def axis_angle_matrix(axis: np.ndarray, angle: ArrayLike) -> np.ndarray:
     """Rotation matrices (..., 3, 3) about a fixed unit axis (Rodrigues)."""
     angle = np.asarray(angle, dtype=float)
     k = np.asarray(axis, dtype=float)
@@ -134,7 +135,7 @@ def euler_zxz_from_matrix(A: np.ndarray) -> np.ndarray:
     return np.stack([phi, theta, psi], axis=-1)
 
 
-def _profile(kind: str, tau: np.ndarray):
+def _profile(kind: str, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Normalised position, velocity and acceleration of a time profile on tau in [0, 1]."""
     if kind == "linear":
         return tau, np.ones_like(tau), np.zeros_like(tau)

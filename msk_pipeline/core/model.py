@@ -9,6 +9,7 @@ At rest the humerus orientation is ``A_REST`` (columns: H axes in G).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -78,7 +79,7 @@ class ShoulderModel:
     def line_parts(self) -> tuple[str, ...]:
         return tuple(self.part_ids[i] for i in self.part_index)
 
-    def replace(self, **changes) -> "ShoulderModel":
+    def replace(self, **changes: Any) -> ShoulderModel:
         return replace(self, **changes)
 
     def to_humerus(self, points_g: np.ndarray, rotation: np.ndarray) -> np.ndarray:

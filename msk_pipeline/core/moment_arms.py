@@ -14,6 +14,8 @@ angle grows), i.e. minus dL/dtheta.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from msk_pipeline.core.kinematics import Kinematics
@@ -43,7 +45,8 @@ def polynomial_moment_arm(angles_deg: np.ndarray, lengths: np.ndarray, order: in
     return -deriv.reshape(lengths.shape)
 
 
-def perturbation_moment_arm(length_fn, kin: Kinematics, step_deg: float = 0.05) -> np.ndarray:
+def perturbation_moment_arm(length_fn: Callable[[np.ndarray], np.ndarray], kin: Kinematics,
+                            step_deg: float = 0.05) -> np.ndarray:
     """Minus dL/dtheta by central differences, (F, n).
 
     ``length_fn(rotation (F, 3, 3)) -> lengths (F, n)`` evaluates the path model
@@ -61,7 +64,8 @@ def geometric_moment_arm(arms: np.ndarray, axis: np.ndarray) -> np.ndarray:
     return np.asarray(arms) @ np.asarray(axis)
 
 
-def virtual_work_moments(length_fn, rotation: np.ndarray, step_rad: float = 1e-6) -> np.ndarray:
+def virtual_work_moments(length_fn: Callable[[np.ndarray], np.ndarray], rotation: np.ndarray,
+                         step_rad: float = 1e-6) -> np.ndarray:
     """Moment about the GH centre per newton of tension, ``-dL/dphi``, (F, n, 3) global.
 
     ``phi`` is a small rotation vector of the humerus about global axes; central

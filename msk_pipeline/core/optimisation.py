@@ -42,11 +42,17 @@ per N m (an exact penalty; documented in docs/notes/dynamics.md).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from msk_pipeline.errors import InputError
+
+Arr = np.ndarray
+Lines = list[np.ndarray]                  # k arrays, one per moment component
+Solver = Callable[[Lines], Lines]
 
 #: Stress scale of the cost (Pa): stresses enter the cost in MPa.
 SIGMA_0_PA = 1.0e6
@@ -80,7 +86,9 @@ class OptimisationResult:
     enforced: np.ndarray            # (F, k, 3) directions of the enforced moment components
 
 
-def _validate(arms, required, capacity, pcsa, known, cost_exponent, enforce, axis, reserve_weight):
+def _validate(arms: ArrayLike, required: ArrayLike, capacity: ArrayLike, pcsa: ArrayLike, known: ArrayLike | None,
+              cost_exponent: float, enforce: str, axis: ArrayLike | None,
+              reserve_weight: float) -> tuple[Arr, Arr, Arr, Arr, Arr, float, Arr]:
     arms = np.asarray(arms, dtype=float)
     if arms.ndim != 3 or arms.shape[2] != 3:
         raise InputError(f"expected shape (F, n, 3), got {arms.shape}", field="moment_arms")
@@ -126,7 +134,7 @@ def _validate(arms, required, capacity, pcsa, known, cost_exponent, enforce, axi
     return arms, required, capacity, pcsa, known, p, np.ascontiguousarray(dirs)
 
 
-def _cost_derivatives(x, p):
+def _cost_derivatives(x: Arr, p: float) -> tuple[Arr, Arr]:
     """First and second derivative of x^p for x > 0."""
     if p == 1.0:
         return np.ones_like(x), np.zeros_like(x)
@@ -138,7 +146,7 @@ def _cost_derivatives(x, p):
     return p * x * xp2, p * (p - 1.0) * xp2
 
 
-def _cholesky_solver(S):
+def _cholesky_solver(S: list[list[Arr]]) -> Solver:
     """Solver for symmetric positive definite k x k systems (k = 1 or 3), one per frame.
 
     ``S`` is a nested list ``S[i][j]`` of (F,) arrays; returns ``solve(rhs)`` for a
@@ -157,7 +165,7 @@ def _cholesky_solver(S):
     l21 = (S[2][1] - l20 * l10) * i11
     i22 = 1.0 / np.sqrt(np.maximum(S[2][2] - l20 * l20 - l21 * l21, 1e-300))
 
-    def solve(rhs):
+    def solve(rhs: Lines) -> Lines:
         y0 = rhs[0] * i00
         y1 = (rhs[1] - l10 * y0) * i11
         z2 = (rhs[2] - l20 * y0 - l21 * y1) * i22 * i22
@@ -168,10 +176,10 @@ def _cholesky_solver(S):
     return solve
 
 
-def _schur(BD, Bk, diag_add):
+def _schur(BD: Lines, Bk: Lines, diag_add: Arr | float) -> list[list[Arr]]:
     """``S[i][j] = sum_n BD[i] Bk[j]`` plus ``diag_add`` on the diagonal (lists of (F,) arrays)."""
     k = len(Bk)
-    S = [[None] * k for _ in range(k)]
+    S: list[list[Arr]] = [[np.empty(0)] * k for _ in range(k)]
     for i in range(k):
         for j in range(i, k):
             S[i][j] = S[j][i] = (BD[i] * Bk[j]).sum(0)
@@ -181,15 +189,15 @@ def _schur(BD, Bk, diag_add):
     return S
 
 
-def _dot_lines(Bk, lam):
+def _dot_lines(Bk: Lines, lam: Lines | Arr) -> Arr:
     """``sum_k Bk[k] lam[k]``: (n, F) from k arrays (n, F) and k arrays (F,)."""
     out = Bk[0] * lam[0]
-    for Bj, lj in zip(Bk[1:], lam[1:]):
+    for Bj, lj in zip(Bk[1:], lam[1:], strict=True):
         out = out + Bj * lj
     return out
 
 
-def _dual_forces(s, u, p):
+def _dual_forces(s: Arr, u: Arr, p: float) -> tuple[Arr, Arr]:
     """Closed-form scaled forces ``x(s) = clip((s/p)^(1/(p-1)), 0, u)`` and ``dx/ds``, (n, F)."""
     q = np.maximum(s, 0.0) / p
     at_cap = q >= u ** (p - 1.0)
@@ -199,14 +207,15 @@ def _dual_forces(s, u, p):
     return x, dx
 
 
-def _lines_first(B, b, u):
+def _lines_first(B: Arr, b: Arr, u: Arr) -> tuple[Lines, Lines, Arr]:
     """Lines-first layout: k arrays (n, F) of B, k arrays (F,) of b, and u as (n, F)."""
     k = B.shape[2]
     return ([np.ascontiguousarray(B[:, :, j].T) for j in range(k)],
             [np.ascontiguousarray(b[:, j]) for j in range(k)], np.ascontiguousarray(u.T))
 
 
-def _dual_newton(B, b, u, p, inv2w, tol, max_iter, lam0=None):
+def _dual_newton(B: Arr, b: Arr, u: Arr, p: float, inv2w: float, tol: float, max_iter: int,
+                 lam0: Arr | None = None) -> tuple[Arr, Arr, Arr, Arr]:
     """Maximise the concave dual by a damped semismooth Newton method (p > 1), all frames at once.
 
     For multipliers ``lam`` the forces are ``x(B . lam)`` in closed form (bounds and
@@ -224,11 +233,11 @@ def _dual_newton(B, b, u, p, inv2w, tol, max_iter, lam0=None):
     damping = DUAL_DAMPING * sum(S0[i][i] for i in range(k)) / k
     lam = np.array(_cholesky_solver(S0)(bk)) if lam0 is None else np.array(lam0.T, dtype=float)
 
-    def evaluate(lam):
+    def evaluate(lam: Arr) -> tuple[Arr, Arr, Arr, Arr]:
         s = _dot_lines(Bk, lam)
         x, dx = _dual_forces(s, ut, p)
-        grad = np.array([bj - (Bj * x).sum(0) for bj, Bj in zip(bk, Bk)]) - inv2w * lam
-        val = sum(bj * lj for bj, lj in zip(bk, lam)) - 0.5 * inv2w * (lam * lam).sum(0) \
+        grad = np.array([bj - (Bj * x).sum(0) for bj, Bj in zip(bk, Bk, strict=True)]) - inv2w * lam
+        val = sum(bj * lj for bj, lj in zip(bk, lam, strict=True)) - 0.5 * inv2w * (lam * lam).sum(0) \
             + (x ** p - s * x).sum(0)
         return val, grad, x, dx
 
@@ -263,7 +272,7 @@ def _dual_newton(B, b, u, p, inv2w, tol, max_iter, lam0=None):
     return x.T, lam.T.copy(), iters, conv
 
 
-def _bound_multipliers(x, s, u, p):
+def _bound_multipliers(x: Arr, s: Arr, u: Arr, p: float) -> tuple[Arr, Arr]:
     """Multipliers of the bounds from the stationarity ``dcost/dx - s - z_l + z_u = 0``."""
     dcost, _ = _cost_derivatives(np.maximum(x, 1e-300), p)
     r = dcost - s
@@ -271,7 +280,8 @@ def _bound_multipliers(x, s, u, p):
         np.maximum(-r, 0.0) * (x >= u * (1 - 1e-12))
 
 
-def _interior_point(B, b, u, p, inv2w, tol, max_iter):
+def _interior_point(B: Arr, b: Arr, u: Arr, p: float, inv2w: float, tol: tuple[float, float, float],
+                    max_iter: int) -> tuple[Arr, Arr, Arr, Arr, Arr, Arr]:
     """Primal-dual interior point (Mehrotra predictor-corrector), vectorised over frames.
 
     Solves ``min sum x^p + |lambda|^2 inv2w / 2`` with ``B^T x + inv2w lambda = b``,
@@ -300,7 +310,7 @@ def _interior_point(B, b, u, p, inv2w, tol, max_iter):
         x = v[0]
         d1, d2 = _cost_derivatives(x, p)
         r_d = d1 - _dot_lines(Bk, lam) - z[0] + z[1]
-        r_p = [bj - (Bj * x).sum(0) - inv2w * lj for bj, Bj, lj in zip(bk, Bk, lam)]
+        r_p = [bj - (Bj * x).sum(0) - inv2w * lj for bj, Bj, lj in zip(bk, Bk, lam, strict=True)]
         mu = (v * z).sum((0, 1)) * inv_two_n
         scale_d = 1.0 + z.max((0, 1))
         conv = ((np.abs(r_d).max(0) <= tol_d * scale_d) & (mu <= tol_mu * scale_d)
@@ -312,36 +322,53 @@ def _interior_point(B, b, u, p, inv2w, tol, max_iter):
         BD = [Bj * Dinv for Bj in Bk]
         solve = _cholesky_solver(_schur(BD, Bk, inv2w))
 
-        def direction(target):
-            w = target / v - z                                # (2, n, F)
-            g = w[0] - w[1] - r_d
-            dlam = solve([rp - (BDj * g).sum(0) for rp, BDj in zip(r_p, BD)])
-            dx = (g + _dot_lines(Bk, dlam)) * Dinv
-            dv = np.stack([dx, -dx])
-            return dv, dlam, w - zv * dv
-
-        def max_step(dv, dz, frac):
-            # largest step keeping v = (x, u - x) and z positive
-            shrink = -np.minimum((dv / v).min((0, 1)), (dz / z).min((0, 1)))
-            return np.minimum(1.0, frac / np.maximum(shrink, 1e-300))
-
-        dv, dlam, dz = direction(0.0)                                 # predictor (affine)
-        alpha = max_step(dv, dz, 1.0)
+        step = _Newton(v, z, zv, r_d, r_p, Bk, BD, Dinv, solve)
+        dv, dlam, dz = step.direction(0.0)                            # predictor (affine)
+        alpha = step.max_step(dv, dz, 1.0)
         mu_aff = ((v + alpha * dv) * (z + alpha * dz)).sum((0, 1)) * inv_two_n
         # Mehrotra's centring, kept above SIGMA_MIN: without the floor some infeasible frames cycle
         sigma_mu = np.maximum(np.clip(mu_aff / np.maximum(mu, 1e-300), 0.0, 1.0) ** 3, SIGMA_MIN) * mu
-        dv, dlam, dz = direction(sigma_mu - dv * dz)                 # corrector
-        alpha = np.where(conv, 0.0, max_step(dv, dz, 0.995))
+        dv, dlam, dz = step.direction(sigma_mu - dv * dz)            # corrector
+        alpha = np.where(conv, 0.0, step.max_step(dv, dz, 0.995))
         v = v + alpha * dv
         z = z + alpha * dz
-        lam = [lj + alpha * dl for lj, dl in zip(lam, dlam)]
+        lam = [lj + alpha * dl for lj, dl in zip(lam, dlam, strict=True)]
         iters += ~conv
     x = np.where(live, v[0], 0.0).T
     return (x, np.stack(lam, axis=1), np.where(live, z[0], 0.0).T, np.where(live, z[1], 0.0).T,
             iters, conv)
 
 
-def _linprog_frames(B, b, u, w):
+@dataclass(frozen=True)
+class _Newton:
+    """One iterate of :func:`_interior_point`: its Newton directions and step lengths."""
+
+    v: np.ndarray
+    z: np.ndarray
+    zv: np.ndarray
+    r_d: np.ndarray
+    r_p: Lines
+    Bk: Lines
+    BD: Lines
+    Dinv: Arr
+    solve: Solver
+
+    def direction(self, target: Arr | float) -> tuple[Arr, Lines, Arr]:
+        """(dv, dlam, dz) towards the complementarity ``target`` (0: the affine predictor)."""
+        w = target / self.v - self.z                          # (2, n, F)
+        g = w[0] - w[1] - self.r_d
+        dlam = self.solve([rp - (BDj * g).sum(0) for rp, BDj in zip(self.r_p, self.BD, strict=True)])
+        dx = (g + _dot_lines(self.Bk, dlam)) * self.Dinv
+        dv = np.stack([dx, -dx])
+        return dv, dlam, w - self.zv * dv
+
+    def max_step(self, dv: np.ndarray, dz: np.ndarray, frac: float) -> np.ndarray:
+        """The largest step (per frame, at most 1) keeping v = (x, u - x) and z positive."""
+        shrink = -np.minimum((dv / self.v).min((0, 1)), (dz / self.z).min((0, 1)))
+        return np.minimum(1.0, frac / np.maximum(shrink, 1e-300))
+
+
+def _linprog_frames(B: Arr, b: Arr, u: Arr, w: float) -> tuple[Arr, Arr, Arr, Arr, Arr, Arr, Arr]:
     """p = 1: one HiGHS LP per frame; the reserve is split tau = t+ - t- with price w per N m."""
     from scipy.optimize import linprog
 
@@ -367,10 +394,11 @@ def _linprog_frames(B, b, u, w):
     return x, lam, tau, zl, zu, np.ones(F, dtype=int), conv
 
 
-def static_optimisation(arms, required_moment, capacity, pcsa, *, known_forces=None,
-                        cost_exponent=3.0, enforce="all", axis=None, reserve_weight=1.0e6,
-                        reserve_tol_nm=1.0e-3, tol_nm=1.0e-10, newton_iter=None,
-                        max_iter=100, polish_iter=10) -> OptimisationResult:
+def static_optimisation(arms: ArrayLike, required_moment: ArrayLike, capacity: ArrayLike, pcsa: ArrayLike, *,
+                        known_forces: ArrayLike | None = None, cost_exponent: float = 3.0, enforce: str = "all",
+                        axis: ArrayLike | None = None, reserve_weight: float = 1.0e6,
+                        reserve_tol_nm: float = 1.0e-3, tol_nm: float = 1.0e-10, newton_iter: int | None = None,
+                        max_iter: int = 100, polish_iter: int = 10) -> OptimisationResult:
     """Active forces of all lines for all frames by the static optimisation of Eq. 8.1.
 
     Parameters

@@ -16,7 +16,13 @@ Any other jump is ``unexplained``.  Pure functions of arrays.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: A force changing by more than this between two frames is a jump [N per degree].
 JUMP_N_PER_DEG = 30.0
@@ -25,7 +31,7 @@ JUMP_N_PER_DEG = 30.0
 CROSSING_FRAMES = 2
 
 
-def force_jumps(angles_deg: np.ndarray, forces_n: np.ndarray, line_ids, *, needs_reserve: np.ndarray,
+def force_jumps(angles_deg: np.ndarray, forces_n: np.ndarray, line_ids: Sequence[str], *, needs_reserve: np.ndarray,
                 crossings: dict[str, list[float]], prime_movers: set[str], at_capacity: np.ndarray | None = None,
                 threshold_n_per_deg: float = JUMP_N_PER_DEG) -> list[dict]:
     """Every jump of a line force above ``threshold_n_per_deg`` with its cause.
@@ -51,7 +57,7 @@ def force_jumps(angles_deg: np.ndarray, forces_n: np.ndarray, line_ids, *, needs
     full = np.zeros(forces.shape, dtype=bool) if at_capacity is None else np.asarray(at_capacity, dtype=bool)
     movers = [(lid, a) for lid in sorted(prime_movers) for a in crossings.get(lid, [])]
     out = []
-    for i, j in zip(*np.nonzero(rate > threshold_n_per_deg)):
+    for i, j in zip(*np.nonzero(rate > threshold_n_per_deg), strict=True):
         lo, hi = sorted((angles[i], angles[i + 1]))
         reach = CROSSING_FRAMES * step[i]
         near = [f"{lid} at {a:.1f} deg" for lid, a in movers if lo - reach <= a <= hi + reach]
@@ -60,7 +66,7 @@ def force_jumps(angles_deg: np.ndarray, forces_n: np.ndarray, line_ids, *, needs
         elif reserve[i] or reserve[i + 1]:
             cause, detail = "saturated", "reserve torques active: the helping lines are at capacity"
         elif full[i].any() or full[i + 1].any():
-            at = sorted({str(line_ids[k]) for k in np.flatnonzero(full[i] | full[i + 1])})
+            at = sorted({str(line_ids[int(k)]) for k in np.flatnonzero(full[i] | full[i + 1])})
             cause, detail = "saturated", "at capacity: " + ", ".join(at)
         else:
             cause, detail = "unexplained", ""
@@ -70,7 +76,7 @@ def force_jumps(angles_deg: np.ndarray, forces_n: np.ndarray, line_ids, *, needs
     return out
 
 
-def plausibility_warnings(table) -> list[str]:
+def plausibility_warnings(table: pd.DataFrame) -> list[str]:
     """One line per kind (and cause) of the rows of plausibility.csv, naming lines and angles."""
     lines = []
     table = table.assign(cause=table["cause"].astype(object).where(table["cause"].notna(), "").astype(str))

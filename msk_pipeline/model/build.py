@@ -10,6 +10,7 @@ and PCSA (Table 8.1) are shared equally among its lines
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -18,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.config.load import Run
-from msk_pipeline.config.subject import SubjectConfig
+from msk_pipeline.config.subject import PartSpec, SegmentSpec, SubjectConfig
 from msk_pipeline.core.model import A_REST, BoneEllipse, HillParameters, Segment, ShoulderModel
 from msk_pipeline.errors import ArtefactError, ConfigError
 
@@ -40,13 +41,13 @@ class FrontEnd:
         return str(Path(self.folder) / name)
 
 
-def segment_of(subject: SubjectConfig):
+def segment_of(subject: SubjectConfig) -> tuple[Segment, pd.DataFrame]:
     """Upper-arm mass and inertia from the nested elliptic cylinders (Eqs. 5.33-5.36), and the layer table."""
     return _segment_cached(subject.segment)
 
 
 @lru_cache(maxsize=1024)
-def _segment_cached(s):
+def _segment_cached(s: SegmentSpec) -> tuple[Segment, pd.DataFrame]:
     from msk_pipeline.core.inertia import segment_from_layers
 
     segment, table = segment_from_layers(s.skin, s.soft_tissue, s.bone, s.canal)
@@ -60,7 +61,7 @@ def _hill(subject: SubjectConfig, part_of_line: list[int], n_per_part: np.ndarra
     parts = subject.parts
     idx = np.asarray(part_of_line)
 
-    def col(get):
+    def col(get: Callable[[PartSpec], float | None]) -> np.ndarray:
         return np.array([get(parts[i]) for i in idx], dtype=float)
 
     return HillParameters(
@@ -91,8 +92,9 @@ def model_from_tables(subject: SubjectConfig) -> ShoulderModel:
                      else np.asarray(subject.frames.humerus_top_mm) * MM)
 
 
-def _assemble(subject, ids, part_of_line, origin_g, insertion_h, torus_h, radius, *, pcsa_cm2, gh_h,
-              top_h) -> ShoulderModel:
+def _assemble(subject: SubjectConfig, ids: list[str], part_of_line: list[int], origin_g: np.ndarray,
+              insertion_h: np.ndarray, torus_h: np.ndarray, radius: np.ndarray, *, pcsa_cm2: list[float | None],
+              gh_h: np.ndarray, top_h: np.ndarray | None) -> ShoulderModel:
     parts = subject.parts
     idx = np.asarray(part_of_line, dtype=int)
     n_per_part = np.bincount(idx, minlength=len(parts)).astype(float)
@@ -151,7 +153,7 @@ def tables_subject(subject: SubjectConfig, front_end: FrontEnd | None = None) ->
         raise ArtefactError(f"parts {unknown} are not in the subject file", file=front_end.file("attachments.csv"))
     if "frame" in frames:
         frames = frames[frames["frame"] == "humerus"]
-    point = dict(zip(frames["name"], frames[["x_mm", "y_mm", "z_mm"]].to_numpy(float).tolist()))
+    point = dict(zip(frames["name"], frames[["x_mm", "y_mm", "z_mm"]].to_numpy(float).tolist(), strict=True))
     data = subject.model_dump()
     data["meshes"] = None
     data["origin_offset_mm"] = (0.0, 0.0, 0.0)
@@ -159,7 +161,7 @@ def tables_subject(subject: SubjectConfig, front_end: FrontEnd | None = None) ->
     row = ell.iloc[0]
     data["bone_ellipse"] = {"center_mm": (float(row["center_x_mm"]), float(row["center_y_mm"])),
                             "a_mm": float(row["a_mm"]), "b_mm": float(row["b_mm"])}
-    pcsa_by_part = dict(zip(pcsa["part"], pcsa["pcsa_cm2"]))
+    pcsa_by_part = dict(zip(pcsa["part"], pcsa["pcsa_cm2"], strict=True))
     for muscle in data["muscles"]:
         for part in muscle["parts"]:
             rows = merged[merged["part"] == part["id"]]

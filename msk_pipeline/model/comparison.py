@@ -10,14 +10,15 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.config.load import Run
-from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.flags import PathFlag
+from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.paths import PATH_MODELS
 from msk_pipeline.errors import MskError
 from msk_pipeline.model.simulation import forces_for_paths, kinematics_of, paths_of
 
 
-def other_path_models(run: Run, model: ShoulderModel, *, with_forces: bool = True) -> tuple[pd.DataFrame, list[str], dict[str, float]]:
+def other_path_models(run: Run, model: ShoulderModel, *,
+                      with_forces: bool = True) -> tuple[pd.DataFrame, list[str], dict[str, float]]:
     """Lengths (and forces) of the path models the run does not use, on its subject and movement (long table).
 
     Also returns the notes on the path models that could not be compared and, per line, the
@@ -65,7 +66,7 @@ def path_model_differences(others: pd.DataFrame, lengths: pd.DataFrame,
     for (pm, q, lid), g in others.groupby(["path_model", "quantity", "line_id"], sort=True):
         if q not in own:
             continue
-        ref = own[q].reindex(list(zip(g["angle_deg"], g["line_id"]))).to_numpy(float)
+        ref = own[q].reindex(list(zip(g["angle_deg"], g["line_id"], strict=True))).to_numpy(float)
         diff = g["value"].to_numpy(float) - ref
         if not np.isfinite(diff).any():
             continue

@@ -10,16 +10,19 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from msk_pipeline.config.load import Run
+from msk_pipeline.config.run import ObstacleConfig
 from msk_pipeline.core.flags import add_frame_range, flag_diagnostics
 from msk_pipeline.core.forces import ForceResult
 from msk_pipeline.core.kinematics import Kinematics, movement_kinematics
 from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.core.moment_arms import virtual_work_moments
+from msk_pipeline.core.obstacle_set import Obstacles
 from msk_pipeline.core.paths import PathResult, compute_paths
 from msk_pipeline.errors import Diagnostics
 from msk_pipeline.model.build import segment_of
@@ -47,16 +50,17 @@ def paths_of(run: Run, model: ShoulderModel, rotation: np.ndarray, *, path_model
                          with_points=with_points, torus_radius=p.torus_radius)
 
 
-def obstacles_of(cfg, model: ShoulderModel):
+def obstacles_of(cfg: ObstacleConfig, model: ShoulderModel) -> Obstacles:
     """The obstacle set of a run: the configured shapes, or one sphere on the humeral head."""
-    from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles
+    from msk_pipeline.core.obstacle_set import default_obstacles
 
     if not cfg.shapes:
         head = None if cfg.head_radius_mm is None else cfg.head_radius_mm * 1e-3
         return default_obstacles(model, head, margin=cfg.margin_mm * 1e-3)
     shapes, line_obstacle, sense = [], np.full(model.n_lines, -1), np.zeros(model.n_lines, dtype=int)
     for k, spec in enumerate(cfg.shapes):
-        shape = {"kind": spec.kind, "centre_h": np.asarray(spec.centre_mm) * 1e-3, "name": f"{spec.kind}{k}"}
+        shape: dict[str, Any] = {"kind": spec.kind, "centre_h": np.asarray(spec.centre_mm) * 1e-3,
+                                 "name": f"{spec.kind}{k}"}
         if spec.radius_mm is not None:
             shape["radius"] = spec.radius_mm * 1e-3
         if spec.axis is not None:
@@ -87,15 +91,15 @@ class SimulationResult:
         return self.forces.active_force_n
 
     @property
-    def line_ids(self):
+    def line_ids(self) -> tuple[str, ...]:
         return self.model.line_ids
 
     @property
-    def angles_deg(self):
+    def angles_deg(self) -> np.ndarray:
         return self.kinematics.angles_deg
 
 
-def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: PathResult):
+def forces_for_paths(run: Run, model: ShoulderModel, kin: Kinematics, paths: PathResult) -> ForceResult:
     """Hill model, inverse dynamics and static optimisation for given paths (a ForceResult)."""
     from msk_pipeline.core.forces import chain_rule_velocities, muscle_forces
 

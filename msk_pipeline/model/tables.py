@@ -13,7 +13,7 @@ from msk_pipeline.core.crossings import crossing_angles, crossings_table
 from msk_pipeline.core.kinematics import Kinematics
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.plausibility import force_jumps
-from msk_pipeline.errors import Diagnostics
+from msk_pipeline.errors import Diagnostics, MskError
 from msk_pipeline.model.simulation import TO_ISB, SimulationResult
 
 
@@ -38,6 +38,8 @@ def diagnostics_frame(diag: Diagnostics) -> pd.DataFrame:
 def derived_table(result: SimulationResult) -> pd.DataFrame:
     """Segment mass and inertia (Table 8.5) and derived Hill parameters (Table 8.7)."""
     seg = result.segment_table
+    if seg is None:
+        raise MskError("the simulation result has no segment table (simulate_model sets it)")
     rows = [{"name": "mass", "part": "segment", "value": float(seg.loc[seg.layer == "total", "mass_kg"].iloc[0]),
              "unit": "kg"}]
     for _, r in seg.iterrows():
