@@ -70,7 +70,7 @@ class Diagnostics:
     def add(self, kind: str, message: str, **where) -> None:
         self.items.append({"kind": kind, "message": message, **where})
 
-    def extend(self, other: "Diagnostics") -> None:
+    def extend(self, other: Diagnostics) -> None:
         self.items.extend(other.items)
 
     def __bool__(self) -> bool:

@@ -319,7 +319,10 @@ def format_validation_error(exc: ValidationError, model: type[BaseModel], data=N
         if unit:
             return field, f"unknown key: {unit}"
         close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
-        hint = f" (did you mean {close[0]!r}?)" if close else (f" (expected one of: {', '.join(known)})" if known else "")
+        if close:
+            hint = f" (did you mean {close[0]!r}?)"
+        else:
+            hint = f" (expected one of: {', '.join(known)})" if known else ""
         return field, f"unknown key{hint}"
     if kind == "missing":
         return field, "required key is missing"
@@ -422,7 +425,7 @@ class Run:
         return resolve_path(self.subject_path.parent / relative, file=str(self.subject_path), field="meshes",
                             what="mesh file")
 
-    def with_config(self, config: RunConfig, subject: SubjectConfig | None = None) -> "Run":
+    def with_config(self, config: RunConfig, subject: SubjectConfig | None = None) -> Run:
         return Run(config, self.config_path, subject or self.subject, self.subject_path)
 
 

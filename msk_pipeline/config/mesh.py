@@ -29,7 +29,7 @@ class RegionSpec(Model):
 
     @model_validator(mode="after")
     def _ordered(self):
-        for axis, (lo, hi) in enumerate(zip(self.min_mm, self.max_mm)):
+        for axis, (lo, hi) in enumerate(zip(self.min_mm, self.max_mm, strict=True)):
             if lo is not None and hi is not None and lo >= hi:
                 raise ValueError(f"min_mm[{axis}] ({lo}) must be below max_mm[{axis}] ({hi})")
         return self
@@ -64,7 +64,7 @@ class CleanMeshOptions(Model):
         default_factory=dict, description="per-mesh override of max_hausdorff_mm (mesh name -> mm), for a "
                                           "mesh whose repair must move its surface further (say why)")
 
-    def for_mesh(self, name: str) -> "CleanMeshOptions":
+    def for_mesh(self, name: str) -> CleanMeshOptions:
         """The options of one mesh, with its Hausdorff override applied."""
         limit = self.max_hausdorff_mm_by_mesh.get(name)
         return self if limit is None else self.model_copy(update={"max_hausdorff_mm": float(limit)})

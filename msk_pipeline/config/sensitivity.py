@@ -32,6 +32,7 @@ from pydantic import Field, field_validator, model_validator
 from msk_pipeline.config.base import Model
 
 Movement = Literal["abduction", "flexion", "extension"]
+DEFAULT_MOVEMENTS: tuple[Movement, ...] = ("abduction", "flexion")
 _NAME = r"^[A-Za-z0-9_.-]+$"
 _TARGET = r"^(run|subject)\.[^\s]+$"
 
@@ -92,9 +93,10 @@ class GlobalParameter(Model):
 
     @property
     def bounds(self) -> tuple[float, float]:
-        if self.mode == "relative_pct":
-            return (float(self.low_pct), float(self.high_pct))
-        return (float(self.low), float(self.high))
+        lo, hi = (self.low_pct, self.high_pct) if self.mode == "relative_pct" else (self.low, self.high)
+        if lo is None or hi is None:                  # refused by the validator
+            raise ValueError(f"parameter {self.name}: both ends of the range are needed")
+        return (float(lo), float(hi))
 
 
 def _check_targets(v: list[str]) -> list[str]:
@@ -232,7 +234,7 @@ class SensitivityConfig(Model):
     """``sensitivity:`` of a run config: the studies of ``msk sensitivity``."""
 
     movements: list[Movement] | None = Field(
-        default_factory=lambda: ["abduction", "flexion"],
+        default_factory=lambda: list(DEFAULT_MOVEMENTS),
         description="movements studied (movement.kind replaced); null: the run's own movement")
     summary: Literal["peak", "mean"] = Field(
         default="peak", description="a line's force over the movement: its peak or its mean over frames")

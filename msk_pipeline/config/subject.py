@@ -21,7 +21,6 @@ from msk_pipeline.config.base import Model, Vec2, Vec3
 from msk_pipeline.config.mesh import MeshSubjectConfig
 from msk_pipeline.errors import MskError
 
-
 #: Lengths in metres above this are taken for a unit slip (a value in mm under an ``_m`` key).
 MAX_LENGTH_M = 2.0
 #: Line coordinates (mm) must span at least this much (else metres under an ``_mm`` key) ...
@@ -147,7 +146,7 @@ class SegmentSpec(Model):
     def _nested(self):
         order = [("skin", self.skin), ("soft_tissue", self.soft_tissue), ("bone", self.bone),
                  ("canal", self.canal)]
-        for (n_out, out), (n_in, inn) in zip(order, order[1:]):
+        for (n_out, out), (n_in, inn) in zip(order, order[1:], strict=False):
             if inn.a_m > out.a_m or inn.b_m > out.b_m:
                 raise ValueError(f"layer {n_in} must fit inside layer {n_out} (a, b)")
         for name, layer in order[:3]:

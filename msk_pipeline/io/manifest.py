@@ -21,7 +21,14 @@ import pandas as pd
 
 from msk_pipeline import __version__
 from msk_pipeline.errors import ArtefactError
-from msk_pipeline.io.atomic import atomic_write_text, csv_bytes, npz_bytes, sha256_bytes, sha256_file, atomic_write_bytes
+from msk_pipeline.io.atomic import (
+    atomic_write_bytes,
+    atomic_write_text,
+    csv_bytes,
+    npz_bytes,
+    sha256_bytes,
+    sha256_file,
+)
 
 MANIFEST_NAME = "manifest.json"
 MANIFEST_SCHEMA = 1

@@ -83,7 +83,7 @@ def _raw_arrays(source, file_type: str, label: str) -> tuple[np.ndarray, np.ndar
         # concatenate by hand so that no processing (and no silent fixing) happens
         offsets = np.cumsum([0] + [len(g.vertices) for g in geoms])
         vertices = np.concatenate([np.asarray(g.vertices, dtype=float) for g in geoms])
-        faces = np.concatenate([np.asarray(g.faces, dtype=np.int64) + o for g, o in zip(geoms, offsets)])
+        faces = np.concatenate([np.asarray(g.faces, dtype=np.int64) + o for g, o in zip(geoms, offsets, strict=False)])
         return vertices, faces
     if isinstance(loaded, trimesh.PointCloud):
         raise MeshError("file holds only points, no faces; expected a triangle mesh",

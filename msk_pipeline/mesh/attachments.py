@@ -37,7 +37,7 @@ class SurfaceNodes:
     def __len__(self) -> int:
         return len(self.points)
 
-    def subset(self, mask) -> "SurfaceNodes":
+    def subset(self, mask) -> SurfaceNodes:
         mask = np.asarray(mask)
         return SurfaceNodes(self.points[mask], self.areas[mask], self.triangles[mask])
 
@@ -168,7 +168,7 @@ class TriangleSoupDistance:
         self.tree = cKDTree(self.centroids)
 
     @classmethod
-    def of_mesh(cls, mesh: trimesh.Trimesh, *, max_edge_mm: float = 2.0) -> "TriangleSoupDistance":
+    def of_mesh(cls, mesh: trimesh.Trimesh, *, max_edge_mm: float = 2.0) -> TriangleSoupDistance:
         return cls(np.asarray(mesh.triangles), max_edge_mm=max_edge_mm)
 
     def query(self, points, *, within: float = np.inf, k: int = 8):

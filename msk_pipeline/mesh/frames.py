@@ -331,7 +331,7 @@ class ShoulderFrames:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ShoulderFrames":
+    def from_dict(cls, d: dict) -> ShoulderFrames:
         """Inverse of :meth:`to_dict` (up to its rounding)."""
         T = np.asarray(d["scan_to_global"], dtype=float)
         return cls(side=d["side"], gh_scan=np.asarray(d["gh_center_scan_mm"], float),

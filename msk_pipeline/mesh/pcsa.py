@@ -42,7 +42,7 @@ def midline_length_mm(origin_mm, insertion_mm, via_mm=None) -> float:
     if via_mm is not None:
         pts.append(np.asarray(via_mm, float))
     pts.append(np.asarray(insertion_mm, float))
-    return float(sum(np.linalg.norm(b - a) for a, b in zip(pts, pts[1:])))
+    return float(sum(np.linalg.norm(b - a) for a, b in zip(pts, pts[1:], strict=False)))
 
 
 def lines_from_pcsa(pcsa_cm2: float, *, lines_per_cm2: float = 1.0) -> int:

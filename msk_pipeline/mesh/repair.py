@@ -53,8 +53,14 @@ import trimesh
 
 from msk_pipeline.config.mesh import CleanMeshOptions
 from msk_pipeline.errors import MeshError
-from msk_pipeline.mesh.metrics import (boundary_face_edges, count_self_intersections, directed_hausdorff_mm,
-                                       edge_counts, face_components, mesh_metrics)
+from msk_pipeline.mesh.metrics import (
+    boundary_face_edges,
+    count_self_intersections,
+    directed_hausdorff_mm,
+    edge_counts,
+    face_components,
+    mesh_metrics,
+)
 
 #: Faces of an equilateral triangle of unit edge per unit area: 1 / (sqrt(3) / 4).
 _FACES_PER_AREA = 4.0 / np.sqrt(3.0)

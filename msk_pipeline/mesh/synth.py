@@ -128,7 +128,7 @@ def _union(solids):
 def _chain(points, radius: float, segments: int = 32):
     """Union of capsules between consecutive points."""
     balls = [_sphere(p, radius, segments) for p in points]
-    return _union([_hull([a, b]) for a, b in zip(balls, balls[1:])])
+    return _union([_hull([a, b]) for a, b in zip(balls, balls[1:], strict=False)])
 
 
 def _unit(v):
@@ -154,7 +154,7 @@ def bone_solids(lines: Lines) -> dict:
     # humerus
     ins, n_ins = g["insertion"], g["n_ins"]
     rho = 3.0
-    tuber_balls = [_sphere(p - rho * n, rho, 24) for p, n in zip(ins, n_ins)]
+    tuber_balls = [_sphere(p - rho * n, rho, 24) for p, n in zip(ins, n_ins, strict=True)]
     y0, y1 = ins[:, 1].min() - 12.0, ins[:, 1].max() + 12.0
     tuber_balls += [_sphere((0.0, y0, 0.0), 10.0), _sphere((0.0, y1, 0.0), 10.0)]
     humerus = _union([

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import warnings
 import zlib
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -88,7 +88,7 @@ def sobol_tables(problem: dict, X: np.ndarray, Y: np.ndarray, *, output_names: S
         if not np.all(np.isfinite(y)):
             raise ValueError(f"output {name} has failed (non-finite) evaluations")
         varies = not _constant(y)
-        s = None
+        s: dict = {}
         if varies:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")

@@ -22,7 +22,7 @@ True
 from __future__ import annotations
 
 import zlib
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -96,7 +96,7 @@ def oat_table(y: np.ndarray, rows: np.ndarray, *, input_names: Sequence[str], ou
         raise ValueError("the OAT study needs exactly one successful baseline evaluation (row -1)")
     y0 = base[0]
     records = []
-    for j, (name, kind) in enumerate(zip(output_names, output_kinds)):
+    for j, (name, kind) in enumerate(zip(output_names, output_kinds, strict=True)):
         for i, pname in enumerate(input_names):
             yi = y[rows == i, j]
             ok = np.isfinite(yi)

@@ -25,8 +25,9 @@ Pattern syntax (see :mod:`msk_pipeline.config.sensitivity`)::
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from pydantic import ValidationError
@@ -152,7 +153,7 @@ def derived_values(run: Run, *, mass: bool = True, radii: bool = True) -> dict[s
         seg = model.segment if model is not None else segment_of(subject)[0]
         out["subject.segment.mass_kg"] = float(seg.mass)
     if radii:
-        radius_mm = dict(zip(model.line_ids, np.asarray(model.torus_radius) * 1e3))
+        radius_mm = dict(zip(model.line_ids, np.asarray(model.torus_radius) * 1e3, strict=True))
         for m_i, muscle in enumerate(subject.muscles):
             for p_i, part in enumerate(muscle.parts):
                 for l_i, line in enumerate(part.lines):
@@ -230,10 +231,10 @@ class Perturbation:
         if x.shape != (len(self.variables),):
             raise MskError(f"expected {len(self.variables)} sample values, got shape {x.shape}")
         out = []
-        for var, xi in zip(self.variables, x):
+        for var, xi in zip(self.variables, x, strict=True):
             if var.mode == "relative_pct" and xi == 0.0:
                 continue
-            for t, v in zip(var.targets, var.values(xi)):
+            for t, v in zip(var.targets, var.values(xi), strict=True):
                 out.append((t, v, float(xi) if var.mode == "relative_pct" else np.nan))
         return out
 
@@ -300,7 +301,7 @@ def forces_of(result, kind: str = "total") -> np.ndarray:
     ``total``: ``result.forces.total_n`` (or ``result.forces`` when it is an array);
     ``active``: ``result.forces.active_n`` (or ``result.active``).
     """
-    f = getattr(result, "forces")
+    f = result.forces
     if kind == "total":
         return np.asarray(getattr(f, "total_n", f), dtype=float)
     if hasattr(f, "active_n"):

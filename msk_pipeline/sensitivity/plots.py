@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import io
+
 import numpy as np
 import pandas as pd
 
@@ -37,7 +38,7 @@ def oat_heatmap(table: pd.DataFrame, *, value: str = "mean_pct") -> bytes:
     axes = fig.subplots(1, len(movements), squeeze=False)[0]
     vmax = float(np.nanmax(table[value].where(table["significant"]).to_numpy(float), initial=0.0)) or 1.0
     image = None
-    for ax, mov in zip(axes, movements):
+    for ax, mov in zip(axes, movements, strict=False):
         t = table[table["movement"] == mov].set_index(["line_id", "parameter"])
         grid = np.full((len(lines), len(params)), np.nan)
         for i, line in enumerate(lines):
@@ -68,7 +69,7 @@ def _grouped_bars(table: pd.DataFrame, *, value: str, err: str, marker: str, val
     fig.subplots_adjust(left=0.08, right=0.84, top=1 - 0.45 / (0.6 + 2.3 * len(parts)), bottom=0.12,
                         hspace=0.45)
     x = np.arange(len(params))
-    for ax, part in zip(axes, parts):
+    for ax, part in zip(axes, parts, strict=False):
         t = table[table["part"] == part]
         outputs = list(dict.fromkeys(t.sort_values("output_kind", kind="stable")["output_id"]))
         width = 0.8 / max(1, len(outputs))

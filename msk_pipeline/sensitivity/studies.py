@@ -9,8 +9,9 @@ the samples and writes the tables.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -22,9 +23,18 @@ from msk_pipeline.io.manifest import config_hash
 from msk_pipeline.sensitivity import global_analysis as ga
 from msk_pipeline.sensitivity import oat
 from msk_pipeline.sensitivity.execution import SampleResults
-from msk_pipeline.sensitivity.parameters import (FORCES, SUMMARIES, ModelFunction, Perturbation, Variable,
-                                                 default_evaluator, derived_values, line_layout,
-                                                 resolve_targets, with_movement)
+from msk_pipeline.sensitivity.parameters import (
+    FORCES,
+    SUMMARIES,
+    ModelFunction,
+    Perturbation,
+    Variable,
+    default_evaluator,
+    derived_values,
+    line_layout,
+    resolve_targets,
+    with_movement,
+)
 
 
 def sensitivity_config(run: Run) -> SensitivityConfig:
@@ -74,7 +84,8 @@ def _key(kind: str, run: Run, variables, evaluator) -> str:
             "subject": run.subject.model_dump(mode="json"),
             "variables": [[v.name, v.mode, [[t.name, t.baseline, t.derived] for t in v.targets]]
                           for v in variables],
-            "evaluator": f"{getattr(evaluator, '__module__', '')}.{getattr(evaluator, '__qualname__', repr(evaluator))}"}
+            "evaluator": f"{getattr(evaluator, '__module__', '')}."
+                         f"{getattr(evaluator, '__qualname__', repr(evaluator))}"}
     return config_hash(spec)
 
 
@@ -89,7 +100,7 @@ def plan_studies(run: Run, cfg: SensitivityConfig, *, evaluator: Callable[[Run],
         derived = derived_values(mrun)
         line_ids, part_ids, part_index = line_layout(mrun)
 
-        def function(variables):
+        def function(variables, mrun=mrun, line_ids=line_ids, part_ids=part_ids, part_index=part_index):
             return ModelFunction(Perturbation(mrun, tuple(variables)), line_ids, part_ids, part_index, evaluator)
 
         if cfg.oat.enabled:
@@ -131,7 +142,7 @@ def _oat_frame(study: Study, res: SampleResults, cfg: SensitivityConfig) -> pd.D
     t = oat.oat_table(_selected(res, cfg), study.rows, input_names=study.inputs, output_names=names,
                       output_kinds=kinds, ns_threshold_pct=cfg.oat.ns_threshold_pct,
                       min_force_n=cfg.oat.min_force_n)
-    part_of = dict(zip(names, parts))
+    part_of = dict(zip(names, parts, strict=True))
     t = t[t["output_kind"] == "line"].rename(columns={"output_id": "line_id"}).drop(columns="output_kind")
     t.insert(0, "movement", study.movement)
     t.insert(2, "part", t["line_id"].map(part_of))
@@ -156,8 +167,8 @@ def _global_frame(study: Study, res: SampleResults, cfg: SensitivityConfig) -> t
         t = t.rename(columns={"mu": "mu_n", "mu_star": "mu_star_n", "mu_star_conf": "mu_star_conf_n",
                               "sigma": "sigma_n"})
         t2 = None
-    kind_of, part_of = dict(zip(names, kinds)), dict(zip(names, parts))
-    mean_of = dict(zip(names, np.asarray(y).mean(axis=0)))   # the output's mean over the samples [N]
+    kind_of, part_of = dict(zip(names, kinds, strict=True)), dict(zip(names, parts, strict=True))
+    mean_of = dict(zip(names, np.asarray(y).mean(axis=0), strict=True))   # the output's mean over the samples [N]
     out = []
     for frame in (t, t2):
         if frame is None:
@@ -178,7 +189,8 @@ def _failures_frame(items: list[tuple[Study, SampleResults]]) -> pd.DataFrame:
     for study, res in items:
         names = study.fn.perturbation.names
         for f in res.failures:
-            values = "; ".join(f"{n}={v:.6g}" for n, v in zip(names, f.values) if v != 0 or study.kind != "oat")
+            values = "; ".join(f"{n}={v:.6g}" for n, v in zip(names, f.values, strict=True)
+                               if v != 0 or study.kind != "oat")
             rows.append({"study": study.kind, "movement": study.movement, "sample": f.index,
                          "values": values or "(baseline)", "error": f.message})
     return pd.DataFrame(rows, columns=["study", "movement", "sample", "values", "error"])
@@ -202,9 +214,9 @@ def study_tables(done: list[tuple[Study, SampleResults]], cfg: SensitivityConfig
             continue
         if res.n_failed:
             f = res.failures[0]
+            values = ", ".join(f"{n}={v:.6g}" for n, v in zip(study.fn.perturbation.names, f.values, strict=True))
             problems.append(f"{res.n_failed} {study.kind} evaluation(s) of {study.movement} failed, first "
-                            f"sample {f.index} ({', '.join(f'{n}={v:.6g}' for n, v in zip(study.fn.perturbation.names, f.values))}): "
-                            f"{f.message}")
+                            f"sample {f.index} ({values}): {f.message}")
             continue
         t, t2 = _global_frame(study, res, cfg)
         (sobol_frames if study.kind == "sobol" else morris_frames).append(t)

@@ -18,8 +18,9 @@ Evaluations are streamed to a chunked store in ``<run folder>/sensitivity_store`
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from msk_pipeline.config.load import Run
 from msk_pipeline.config.sensitivity import SCHEDULER_ENV, SensitivityConfig
@@ -28,8 +29,7 @@ from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.model.build import tables_subject
 from msk_pipeline.sensitivity import plots as figures
 from msk_pipeline.sensitivity.execution import SampleResults, run_samples
-from msk_pipeline.sensitivity.studies import (Study, plan_studies, sensitivity_config, study_tables,
-                                              without_sensitivity)
+from msk_pipeline.sensitivity.studies import Study, plan_studies, sensitivity_config, study_tables, without_sensitivity
 from msk_pipeline.stages.inputs import front_end_of
 from msk_pipeline.stages.simulate import input_hashes
 
