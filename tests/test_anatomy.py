@@ -10,8 +10,13 @@ import trimesh
 
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.model import A_REST
-from msk_pipeline.validation.anatomy import (attachment_checks, bone_penetration, path_envelope_share,
-                                             penetration_summary, sample_polyline)
+from msk_pipeline.validation.anatomy import (
+    attachment_checks,
+    bone_penetration,
+    path_envelope_share,
+    penetration_summary,
+    sample_polyline,
+)
 
 BP3D = Path(__file__).resolve().parents[2] / "shared" / "data" / "real" / "bodyparts3d"
 

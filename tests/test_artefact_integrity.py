@@ -28,8 +28,7 @@ import pytest
 from msk_pipeline import __version__
 from msk_pipeline.errors import ArtefactError
 from msk_pipeline.io.manifest import RunFolder
-from tests.test_cli import (artefacts_in, assert_user_error, copy_subject, fast_validate, invoke,  # noqa: F401
-                            run_config, write_run)
+from tests.test_cli import artefacts_in, assert_user_error, copy_subject, invoke, run_config, write_run
 
 SIM_OUTPUTS = ("paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "derived_parameters.csv",
                "diagnostics.csv")

@@ -14,7 +14,6 @@ from msk_pipeline.errors import MskError
 from msk_pipeline.mesh import attachments as att
 from msk_pipeline.mesh.pcsa import part_pcsa
 
-
 # -- distances and contact areas -------------------------------------------------------------
 
 def test_surface_distance_matches_trimesh_proximity():
@@ -92,7 +91,9 @@ def test_kmeans_area_weighting():
     wi = np.random.default_rng(2).integers(1, 4, len(pts))
     cw, _ = att.kmeans_centres(pts, 3, weights=wi, seed=0)
     cr, _ = att.kmeans_centres(np.repeat(pts, wi, axis=0), 3, seed=0)
-    order = lambda c: c[np.lexsort(c.T[::-1])]
+    def order(c):
+        return c[np.lexsort(c.T[::-1])]
+
     assert np.allclose(order(cw), order(cr), atol=1e-6)
 
 
@@ -219,7 +220,8 @@ def toy_run(tmp_path_factory):
               - id: AC
                 name: acromial
                 f_max_n: 1142.6
-                hill: {c_fast: 0.467, l_fib_m: 0.108, c_mvl: 1.4, c_pe: 5.0, c_sh: 0.4, l_ofib_m: 0.151, l_opt_m: 0.165, pe_max: 0.6}
+                hill: {c_fast: 0.467, l_fib_m: 0.108, c_mvl: 1.4, c_pe: 5.0, c_sh: 0.4, l_ofib_m: 0.151,
+                       l_opt_m: 0.165, pe_max: 0.6}
         meshes:
           humerus: humerus.ply
           scapula: scapula.ply
@@ -265,7 +267,7 @@ def test_toy_stages_write_the_schemas(toy_run):
 
 def test_toy_stages_are_byte_identical(toy_run):
     (run0, w0), (run1, w1) = toy_run[0]
-    for a, b in zip(w0, w1):
+    for a, b in zip(w0, w1, strict=True):
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
@@ -356,8 +358,8 @@ def synthetic_round_trip(tmp_path_factory):
         folder.write_bytes(f"meshes/{name}.ply", mesh_bytes(m), stage="clean-mesh")
     run_attachments(run)
     run_tori(run)
-    read = lambda n: pd.read_csv(run.folder / n)
-    return lines, matrix, {n: read(n) for n in ("attachments.csv", "tori.csv", "pcsa.csv", "frames.csv")}
+    return lines, matrix, {n: pd.read_csv(run.folder / n) for n in ("attachments.csv", "tori.csv", "pcsa.csv",
+                                                                      "frames.csv")}
 
 
 def test_round_trip_frames(synthetic_round_trip):
@@ -409,7 +411,8 @@ def test_round_trip_points_land_near_the_built_ones(synthetic_round_trip):
 
 def test_toy_stage_inputs_are_listed_for_freshness(toy_run):
     from msk_pipeline.io.manifest import RunFolder
-    from msk_pipeline.stages import attachments as st_att, tori as st_tori
+    from msk_pipeline.stages import attachments as st_att
+    from msk_pipeline.stages import tori as st_tori
 
     (run, _), _ = toy_run[0][0], toy_run[1]
     folder = RunFolder(run.folder)

@@ -16,8 +16,8 @@ from msk_pipeline.errors import MeshError
 from msk_pipeline.io.manifest import RunFolder
 from msk_pipeline.io.meshes import load_mesh, mesh_bytes, mesh_from_bytes
 from msk_pipeline.mesh.metrics import edge_counts, face_components
-from msk_pipeline.mesh.synth import RAW_FILES, write_synthetic_subject
 from msk_pipeline.mesh.repair import clean_mesh
+from msk_pipeline.mesh.synth import RAW_FILES, write_synthetic_subject
 from msk_pipeline.stages.clean_mesh import run_clean_mesh
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -89,24 +89,6 @@ def assert_user_error(result, *words: str) -> str:
     return line
 
 
-@pytest.fixture
-def fast_validate(monkeypatch):
-    """Replace the validate stage (slow: literature, figures, report) by a small real consumer:
-    it reads moment_arms.csv through the manifest checks and writes validation.csv."""
-    import msk_pipeline.stages.validate as validate_stage
-    from msk_pipeline.io.manifest import RunFolder
-
-    def run_validate(run):
-        folder = RunFolder(run.folder)
-        ma = folder.read_csv("moment_arms.csv", expect_stage="moment-arms")
-        peak = ma.groupby("line_id", sort=True)["moment_arm_mm"].max().reset_index()
-        return [folder.write_csv("validation.csv", peak.rename(columns={"moment_arm_mm": "peak_moment_arm_mm"}),
-                                 stage="validate", inputs={"moment_arms.csv": folder.hash_of("moment_arms.csv")})]
-
-    monkeypatch.setattr(validate_stage, "run_validate", run_validate)
-    return run_validate
-
-
 # -- logging ---------------------------------------------------------------------------------------
 def test_quiet_default_and_verbose_levels(tmp_path):
     cfg = write_run(tmp_path)

@@ -12,10 +12,16 @@ import os
 from pathlib import Path
 
 import pytest
-import yaml
 
-from tests.test_cli import (SUBJECT, TINY_MOVEMENT, artefacts_in, assert_user_error, copy_subject, invoke,
-                            run_config, write_run)
+from tests.test_cli import (
+    SUBJECT,
+    artefacts_in,
+    assert_user_error,
+    copy_subject,
+    invoke,
+    run_config,
+    write_run,
+)
 
 
 def _no_output(tmp_path: Path) -> None:
@@ -96,8 +102,10 @@ RUN_CASES = {
                             ["paths.bulging: Input should be a valid boolean", "'sometimes'"]),
     "bad choice": (lambda c: c["movement"].update(kind="circumduction"),
                    ["movement.kind: Input should be 'abduction', 'flexion', 'extension' or 'elevation'"]),
-    "step zero": (lambda c: c["movement"].update(step_deg=0), ["movement.step_deg: Input should be greater than 0 (got 0)"]),
-    "step negative": (lambda c: c["movement"].update(step_deg=-1), ["movement.step_deg: Input should be greater than 0"]),
+    "step zero": (lambda c: c["movement"].update(step_deg=0),
+                  ["movement.step_deg: Input should be greater than 0 (got 0)"]),
+    "step negative": (lambda c: c["movement"].update(step_deg=-1),
+                      ["movement.step_deg: Input should be greater than 0"]),
     "reversed range": (lambda c: c["movement"].update(start_deg=60, stop_deg=30),
                        ["movement: stop_deg (30.0) must be greater than start_deg (60.0)"]),
     "more than 180 deg": (lambda c: c["movement"].update(stop_deg=200),
@@ -127,7 +135,8 @@ RUN_CASES = {
                            "the key name (deg)"]),
     "negative seed": (lambda c: c.update(seed=-1), ["seed: Input should be greater than or equal to 0"]),
     "null byte in the subject path": (lambda c: c.update(subject="a\x00b.yaml"),
-                                      ["subject: subject 'a\\x00b.yaml' is not a usable file name (embedded null byte)"]),
+                                      ["subject: subject 'a\\x00b.yaml' is not a usable file name "
+                                       "(embedded null byte)"]),
     "subject path too long": (lambda c: c.update(subject="x" * 5000),
                               ["subject:", "is not a usable file name (File name too long)"]),
     "run name too long": (lambda c: c.update(name="r" * 300), ["name: String should have at most 100 characters"]),
@@ -174,7 +183,8 @@ SUBJECT_CASES = {
     "unknown key in a part": (lambda d: _part(d).update(hil=_part(d).pop("hill")),
                               ["muscles.deltoid.parts.AC.hil: unknown key (did you mean 'hill'?)"]),
     "missing frames": (lambda d: d.pop("frames"), ["frames: required key is missing"]),
-    "missing f_max": (lambda d: _part(d, 1).pop("f_max_n"), ["muscles.deltoid.parts.CL.f_max_n: required key is missing"]),
+    "missing f_max": (lambda d: _part(d, 1).pop("f_max_n"),
+                      ["muscles.deltoid.parts.CL.f_max_n: required key is missing"]),
     "short vector": (lambda d: _part(d)["lines"][2].update(origin_mm=[1.0, 2.0]),
                      ["muscles.deltoid.parts.AC.lines.AC3.origin_mm: has 2 value(s), expected 3"]),
     "long vector": (lambda d: _part(d)["lines"][0].update(torus_mm=[1.0, 2.0, 3.0, 4.0]),
@@ -190,10 +200,14 @@ SUBJECT_CASES = {
     "zero pcsa": (lambda d: _part(d).update(pcsa_cm2=0), ["parts.AC.pcsa_cm2: Input should be greater than 0"]),
     "negative torus radius": (lambda d: _part(d)["lines"][0].update(torus_radius_mm=-5),
                               ["lines.AC1.torus_radius_mm: Input should be greater than 0"]),
-    "negative semi-axis": (lambda d: d["bone_ellipse"].update(a_mm=-24), ["bone_ellipse.a_mm: Input should be greater than 0"]),
-    "fraction above 1": (lambda d: _part(d)["hill"].update(c_fast=1.5), ["hill.c_fast: Input should be less than or equal to 1"]),
-    "inner layer wider": (lambda d: d["segment"]["bone"].update(a_m=0.5), ["segment: layer bone must fit inside layer soft_tissue"]),
-    "duplicate line id": (lambda d: _part(d, 1)["lines"][0].update(id="AC1"), ["(top level): line id AC1 is used twice"]),
+    "negative semi-axis": (lambda d: d["bone_ellipse"].update(a_mm=-24),
+                           ["bone_ellipse.a_mm: Input should be greater than 0"]),
+    "fraction above 1": (lambda d: _part(d)["hill"].update(c_fast=1.5),
+                         ["hill.c_fast: Input should be less than or equal to 1"]),
+    "inner layer wider": (lambda d: d["segment"]["bone"].update(a_m=0.5),
+                          ["segment: layer bone must fit inside layer soft_tissue"]),
+    "duplicate line id": (lambda d: _part(d, 1)["lines"][0].update(id="AC1"),
+                          ["(top level): line id AC1 is used twice"]),
     "no muscles": (lambda d: d.update(muscles=[]), ["muscles: List should have at least 1 item"]),
     "bad side": (lambda d: d.update(side="middle"), ["side: Input should be 'right' or 'left' (got 'middle')"]),
     "mm value under an m key": (lambda d: _part(d)["hill"].update(l_opt_m=165),
@@ -206,7 +220,8 @@ SUBJECT_CASES = {
     "mm key given in metres": (lambda d: _part(d)["hill"].update(l_fib_mm=108),
                                ["hill.l_fib_mm: unknown key: this value is given in m, not mm: use 'l_fib_m'"]),
     "unit in a subject value": (lambda d: _part(d)["hill"].update(l_fib_m="108 mm"),
-                                ["hill.l_fib_m: expected a plain number (got '108 mm'); the unit is fixed by the key name (m)"]),
+                                ["hill.l_fib_m: expected a plain number (got '108 mm'); the unit is fixed by the "
+                                 "key name (m)"]),
     "mesh unit": (lambda d: d.update(meshes={"unit": "inch", "humerus": "h.stl", "scapula": "s.stl",
                                              "clavicle": "c.stl", "parts": {}}),
                   ["meshes.unit: Input should be 'mm', 'cm' or 'm' (got 'inch')"]),

@@ -4,8 +4,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from msk_pipeline.core.crossings import (COLUMNS, crossing_warnings, crossings_frame, plane_heights,
-                                         torus_plane_crossings)
+from msk_pipeline.core.crossings import (
+    COLUMNS,
+    crossing_warnings,
+    crossings_frame,
+    plane_heights,
+    torus_plane_crossings,
+)
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.paths import compute_paths
 
@@ -113,6 +118,6 @@ def test_table_rows_prime_movers_and_warning(thesis_model):
     assert np.allclose(t.set_index("line_id").loc[list(thesis_model.line_ids), "moment_arm_start_mm"], arm * 1e3)
     (line,) = crossing_warnings(t)
     names = [thesis_model.line_ids[j] for j in c.line_index]
-    assert all(f"{n} at {a:.1f}" in line for n, a in zip(names, c.angle_deg))
+    assert all(f"{n} at {a:.1f}" in line for n, a in zip(names, c.angle_deg, strict=True))
     assert f"{c.angle_deg.min():.1f}-{c.angle_deg.max():.1f} deg of flexion" in line
     assert crossing_warnings(crossings_frame(thesis_model, kinematics("flexion", stop_deg=40.0), arm)) == []

@@ -63,8 +63,8 @@ def test_static_random_orientations_invariants():
 
 def _point_masses(segment, gh_h):
     """Six point masses at +-d along the principal axes reproducing mass, COG and inertia."""
-    I = np.diag(segment.inertia_cog)
-    J = 0.5 * (I.sum() - 2 * I)                          # second moments sum m x^2 per axis
+    inertia = np.diag(segment.inertia_cog)
+    J = 0.5 * (inertia.sum() - 2 * inertia)              # second moments sum m x^2 per axis
     d = np.sqrt(J / (2 * segment.mass / 6))
     pts = np.concatenate([np.diag(d), -np.diag(d)])      # humerus frame, about the COG (origin)
     return np.full(6, segment.mass / 6), pts - gh_h      # positions relative to the GH centre
@@ -123,7 +123,9 @@ def test_augmented_formulation_with_spherical_joint():
         Gbd = _g_bar_dot(theta, psi, qd[1], qd[2])
         w_bar = Gb @ qd
         # R(t) = -A u_P: its second derivative by central differences
-        R = lambda s: -euler_zxz_matrix(*_euler(np.asarray(s))[0]) @ u_P
+        def R(s, u_P=u_P):
+            return -euler_zxz_matrix(*_euler(np.asarray(s))[0]) @ u_P
+
         R_dd = (R(t + h) - 2 * R(t) + R(t - h)) / h**2
         m_tt = Gb.T @ I_bar @ Gb                                        # Eq. 5.30
         Qv_t = -Gb.T @ (np.cross(w_bar, I_bar @ w_bar) + I_bar @ Gbd @ qd)   # Eq. 5.37
@@ -140,7 +142,7 @@ def test_augmented_formulation_with_spherical_joint():
 
 def test_inertia_about_gh_parallel_axis_by_point_masses():
     masses, rel = _point_masses(SEG, GH_H)
-    I_pts = sum(mi * (r @ r * np.eye(3) - np.outer(r, r)) for mi, r in zip(masses, rel))
+    I_pts = sum(mi * (r @ r * np.eye(3) - np.outer(r, r)) for mi, r in zip(masses, rel, strict=True))
     np.testing.assert_allclose(inertia_about_gh(SEG, GH_H), I_pts, rtol=1e-12, atol=1e-15)
 
 

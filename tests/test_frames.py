@@ -10,8 +10,16 @@ from scipy.spatial.transform import Rotation
 from msk_pipeline.config.mesh import FrameOverrides
 from msk_pipeline.core.model import A_REST
 from msk_pipeline.errors import MskError
-from msk_pipeline.mesh.frames import (ShoulderFrames, apply, build_frames, fit_humeral_head, fit_sphere,
-                                      humerus_long_axis, orthonormal_axes, surface_samples)
+from msk_pipeline.mesh.frames import (
+    ShoulderFrames,
+    apply,
+    build_frames,
+    fit_humeral_head,
+    fit_sphere,
+    humerus_long_axis,
+    orthonormal_axes,
+    surface_samples,
+)
 
 
 def test_sphere_fit_noisy_cap_recovers_centre_and_radius():

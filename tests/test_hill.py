@@ -54,7 +54,9 @@ def test_force_velocity_slope_continuous_at_zero():
     for part in PARTS:
         d = _derived(part)
         h = 1e-7
-        f = lambda v: hill.force_velocity(v, 1.0, d["c_short"], d["c_leng"], PARTS[part]["c_mvl"])
+        def f(v, d=d, part=part):
+            return hill.force_velocity(v, 1.0, d["c_short"], d["c_leng"], PARTS[part]["c_mvl"])
+
         left = (f(0.0) - f(-h)) / h
         right = (f(h) - f(0.0)) / h
         assert right == pytest.approx(left, rel=1e-5)

@@ -64,7 +64,7 @@ def test_against_numerical_integration(thesis_segment):
     mass = ixx = iyy = izz = 0.0
     # each cylinder adds its density and the next inner one removes it (canal: empty)
     rho = [SKIN[3], SOFT[3] - SKIN[3], BONE[3] - SOFT[3], -BONE[3]]
-    for (ca, cb, cl, _), r in zip((SKIN, SOFT, BONE, CANAL), rho):
+    for (ca, cb, cl, _), r in zip((SKIN, SOFT, BONE, CANAL), rho, strict=True):
         inside = (X / ca) ** 2 + (Y / cb) ** 2 <= 1.0
         dA = hx * hy * inside
         # integrals over z in [-l/2, l/2] of 1 and z^2: l and l^3 / 12
@@ -77,21 +77,21 @@ def test_against_numerical_integration(thesis_segment):
 
 
 def test_circular_cylinder_limit():
-    r, l, rho = 0.04, 0.3, 1100.0
-    m, (ixx, iyy, izz) = solid_elliptic_cylinder(r, r, l, rho)
-    assert m == pytest.approx(rho * np.pi * r**2 * l)
+    r, length, rho = 0.04, 0.3, 1100.0
+    m, (ixx, iyy, izz) = solid_elliptic_cylinder(r, r, length, rho)
+    assert m == pytest.approx(rho * np.pi * r**2 * length)
     assert izz == pytest.approx(0.5 * m * r**2)            # textbook solid cylinder
-    assert ixx == pytest.approx(iyy) == pytest.approx(m * (3 * r**2 + l**2) / 12)
+    assert ixx == pytest.approx(iyy) == pytest.approx(m * (3 * r**2 + length**2) / 12)
     # a thin tube (skin only, inner radius -> outer) tends to m r^2 about its axis
-    seg, _ = segment_from_layers((r, r, l, rho), (0.999 * r, 0.999 * r, l, 1e-9),
-                                 (0.01, 0.01, l, 1e-9), (0.005, 0.005, l, None))
+    seg, _ = segment_from_layers((r, r, length, rho), (0.999 * r, 0.999 * r, length, 1e-9),
+                                 (0.01, 0.01, length, 1e-9), (0.005, 0.005, length, None))
     assert seg.inertia_cog[2, 2] == pytest.approx(seg.mass * r**2, rel=2e-3)
 
 
 def test_layer_objects_with_attributes():
     class Spec:
-        def __init__(self, a, b, l, d):
-            self.a_m, self.b_m, self.l_m, self.density_kg_m3 = a, b, l, d
+        def __init__(self, a, b, length, d):
+            self.a_m, self.b_m, self.l_m, self.density_kg_m3 = a, b, length, d
     seg1, _ = segment_from_layers(*(Spec(*v) for v in (SKIN, SOFT, BONE, CANAL)))
     seg2, _ = segment_from_layers(SKIN, SOFT, BONE, CANAL)
     assert seg1.mass == seg2.mass

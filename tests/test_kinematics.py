@@ -3,8 +3,14 @@
 import numpy as np
 import pytest
 
-from msk_pipeline.core.kinematics import (axis_angle_matrix, euler_zxz_from_matrix, euler_zxz_matrix, g_bar_matrix,
-                                          g_matrix, movement_kinematics)
+from msk_pipeline.core.kinematics import (
+    axis_angle_matrix,
+    euler_zxz_from_matrix,
+    euler_zxz_matrix,
+    g_bar_matrix,
+    g_matrix,
+    movement_kinematics,
+)
 from msk_pipeline.core.model import A_REST
 
 

@@ -53,8 +53,8 @@ def test_default_moment_is_the_frozen_torus_moment(thesis_model, kin):
 
 
 def _simulate(config: str, **params):
-    from msk_pipeline.config import load_run_config
     from msk_pipeline import simulate
+    from msk_pipeline.config import load_run_config
 
     run = load_run_config(CONFIGS / config)
     if params:

@@ -4,8 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from msk_pipeline.validation.metrics import (aggregate_curves, corridor_metrics, model_curves, summarise,
-                                             validate_curves)
+from msk_pipeline.validation.metrics import aggregate_curves, corridor_metrics, model_curves, summarise, validate_curves
 from msk_pipeline.validation.references import validate_corridors
 
 ANG = np.arange(0, 91, 1.0)
@@ -30,7 +29,7 @@ def test_fraction_inside_equals_a_brute_force_count():
     model = rng.normal(0.5, 1.2, len(ANG))
     got = corridor_metrics(ANG, model, ref_angles, lo, hi, (lo + hi) / 2)["fraction_inside"]
     count = 0
-    for a, l_, h in zip(ref_angles, lo, hi):
+    for a, l_, h in zip(ref_angles, lo, hi, strict=True):
         k = int(np.floor(a))
         v = model[k] + (model[k + 1] - model[k]) * (a - k)        # linear interpolation by hand
         count += l_ <= v <= h

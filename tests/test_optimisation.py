@@ -70,11 +70,16 @@ def test_agrees_with_slsqp(p):
     frames = np.flatnonzero(~res.needs_reserve)[:4]
     assert frames.size == 4
     scale = pcsa * SIGMA_0_PA
+    def obj(F_):
+        return np.sum((F_ / scale) ** p)
+
+    def jac(F_):
+        return p * (F_ / scale) ** (p - 1) / scale
+
     for f in frames:
-        obj = lambda F_: np.sum((F_ / scale) ** p)
-        jac = lambda F_: p * (F_ / scale) ** (p - 1) / scale
-        cons = {"type": "eq", "fun": lambda F_: arms[f].T @ F_ - M[f], "jac": lambda F_: arms[f].T}
-        ref = minimize(obj, 0.3 * cap[f], jac=jac, method="SLSQP", bounds=list(zip(0 * cap[f], cap[f])),
+        a_f, m_f = arms[f], M[f]
+        cons = {"type": "eq", "fun": lambda F_, a_f=a_f, m_f=m_f: a_f.T @ F_ - m_f, "jac": lambda F_, a_f=a_f: a_f.T}
+        ref = minimize(obj, 0.3 * cap[f], jac=jac, method="SLSQP", bounds=list(zip(0 * cap[f], cap[f], strict=True)),
                        constraints=[cons], options={"ftol": 1e-15, "maxiter": 1000})
         assert ref.success
         assert res.objective[f] == pytest.approx(ref.fun, rel=1e-6)
@@ -234,8 +239,10 @@ def _abduction(F=25, seed=0):
     a = 0.25 * np.pi * (np.pi / 2.0) ** 2 * np.cos(np.pi * t / 2.0)
     # rotation about +Z (abduction of the right arm) applied to the rest orientation
     rot = axis_angle_matrix(np.array([0.0, 0.0, 1.0]), ang) @ A_REST
-    omega = np.zeros((F, 3)); omega[:, 2] = w
-    alpha = np.zeros((F, 3)); alpha[:, 2] = a
+    omega = np.zeros((F, 3))
+    omega[:, 2] = w
+    alpha = np.zeros((F, 3))
+    alpha[:, 2] = a
     return t, ang, rot, omega, alpha
 
 

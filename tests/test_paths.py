@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm, polynomial_moment_arm
 from msk_pipeline.core.paths import compute_paths
-from msk_pipeline.core.flags import PathFlag
 
 
 @pytest.mark.parametrize("path_model", ["straight", "via_point", "torus"])

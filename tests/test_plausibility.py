@@ -47,8 +47,8 @@ def test_causes():
                                     "thesis_flexion_axis.yaml", "thesis_abduction_literal.yaml",
                                     "thesis_flexion_literal.yaml", "extension.yaml"])
 def test_shipped_configs_pull_and_every_jump_has_a_cause(config):
-    from msk_pipeline.config import load_run_config
     from msk_pipeline import build_model, simulate
+    from msk_pipeline.config import load_run_config
     from msk_pipeline.model.tables import simulation_tables
 
     run = load_run_config(CONFIGS / config)

@@ -202,9 +202,10 @@ def test_vectorised_call_equals_one_by_one(cases):
     p = np.stack([c[0] for c in cases])
     R = np.array([c[1] for c in cases])
     both = wrap_side(p, R)
-    one = np.array([float(wrap_side(pi, np.array(ri)).length) for pi, ri in zip(p, R)])
+    one = np.array([float(wrap_side(pi, np.array(ri)).length) for pi, ri in zip(p, R, strict=True)])
     np.testing.assert_array_equal(both.length, one)
-    np.testing.assert_array_equal(both.flags, [int(wrap_side(pi, np.array(ri)).flags) for pi, ri in zip(p, R)])
+    np.testing.assert_array_equal(both.flags,
+                                  [int(wrap_side(pi, np.array(ri)).flags) for pi, ri in zip(p, R, strict=True)])
 
 
 # -- whole paths -------------------------------------------------------------------------------
@@ -251,7 +252,8 @@ def _euler_zxz(a, b, c):
     return rz(a) @ rx(b) @ rz(c)
 
 
-@settings(max_examples=120, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=120, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(path_models(), st.lists(rotations, min_size=1, max_size=3), st.booleans(), st.booleans(),
        st.sampled_from(["smooth", "current", "rest"]))
 def test_paths_are_finite_and_never_shorter_than_the_via_point_bound(model, eulers, bulging, bone, radius):

@@ -15,7 +15,7 @@ from tests.test_cli import copy_subject, run_config, write_run
 
 #: nine levels of nine-fold aliases under a known key: 9**9 values once expanded, ~400 bytes
 BOMB = "name: x\nsubject: s.yaml\nmovement:\n  - &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n" + "".join(
-    f"  - &{k} [" + ", ".join([f"*{prev}"] * 9) + "]\n" for prev, k in zip("abcdefgh", "bcdefghi"))
+    f"  - &{k} [" + ", ".join([f"*{prev}"] * 9) + "]\n" for prev, k in zip("abcdefgh", "bcdefghi", strict=True))
 
 
 def _refused(tmp_path, cfg, *words, args=("simulate",)):

@@ -18,7 +18,7 @@ import pytest
 from msk_pipeline.io import atomic
 from msk_pipeline.io.manifest import RunFolder
 from tests.reliability import assert_one_line_error, invoke, snapshot
-from tests.test_cli import fast_validate, run_config, write_run  # noqa: F401  (fixture)
+from tests.test_cli import run_config, write_run
 
 
 def _simulated(tmp_path):
@@ -140,7 +140,7 @@ def test_wait_must_be_a_finite_number_of_seconds(tmp_path, wait):
     ('{"schema": 1, "artefacts": []}', "'artefacts' is a list, expected a mapping"),
     ('{"schema": 1, "artefacts": {"paths.npz": {"sha256": 3}}}', "entry 'paths.npz' is not an artefact record"),
 ])
-def test_a_manifest_of_the_wrong_shape_is_refused_and_force_recovers(tmp_path, fast_validate, text, words):  # noqa: F811
+def test_a_manifest_of_the_wrong_shape_is_refused_and_force_recovers(tmp_path, fast_validate, text, words):
     cfg, folder = _simulated(tmp_path)
     (folder / "manifest.json").write_text(text)
     assert_one_line_error(invoke("moment-arms", cfg), str(folder / "manifest.json"), words, "rerun with --force")

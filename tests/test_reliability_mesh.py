@@ -12,8 +12,7 @@ import pytest
 
 from msk_pipeline.errors import MeshError
 from msk_pipeline.mesh.repair import MAX_FACES, clean_mesh
-from tests.reliability import (CAPSULES, assert_one_line_error, capsule, capsule_run, invoke, mesh_bytes,
-                               snapshot)
+from tests.reliability import CAPSULES, assert_one_line_error, capsule, capsule_run, invoke, mesh_bytes, snapshot
 
 
 def _refused(tmp_path, cfg, *words):

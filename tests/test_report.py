@@ -11,8 +11,8 @@ import pytest
 from msk_pipeline.config.load import load_run_config
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.paths import compute_paths
-from msk_pipeline.model.build import build_model
 from msk_pipeline.io.manifest import RunFolder
+from msk_pipeline.model.build import build_model
 from msk_pipeline.stages import validate as V
 from msk_pipeline.validation import plots as P
 from msk_pipeline.validation.report import markdown_html

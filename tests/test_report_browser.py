@@ -33,7 +33,8 @@ CHECK = """<script>window.addEventListener('load', function () {
 def _content(extra_png: bytes | None = None) -> ReportContent:
     ang = np.arange(0, 91, 5.0)
     curves = pd.DataFrame({"movement": "abduction", "angle_deg": np.tile(ang, 2),
-                           "line_id": ["AC1"] * len(ang) + ["CL1"] * len(ang), "part": ["AC"] * len(ang) + ["CL"] * len(ang),
+                           "line_id": ["AC1"] * len(ang) + ["CL1"] * len(ang),
+                           "part": ["AC"] * len(ang) + ["CL"] * len(ang),
                            "quantity": "moment_arm", "value": np.concatenate([20 + ang / 5, 5 - ang / 10])})
     figs = []
     for name in ("fig8_13_moment_arm_per_line_abduction", "fig9_6_moment_arms_abduction"):

@@ -10,8 +10,14 @@ from pydantic import ValidationError
 
 from msk_pipeline.config.sensitivity import GlobalParameter, SensitivityConfig
 from msk_pipeline.errors import ConfigError
-from msk_pipeline.sensitivity.parameters import (Perturbation, Variable, derived_values, expand_pattern,
-                                                 resolve_targets, with_movement)
+from msk_pipeline.sensitivity.parameters import (
+    Perturbation,
+    Variable,
+    derived_values,
+    expand_pattern,
+    resolve_targets,
+    with_movement,
+)
 from tests.test_sensitivity_toy import make_run
 
 LINES = "subject.muscles.*.parts.*.lines.*"
@@ -46,7 +52,7 @@ def test_derived_mass_is_the_mass_of_the_nested_cylinders(run):
     s = run.subject.segment
     layers = [s.skin, s.soft_tissue, s.bone, s.canal]
     mass = sum(o.density_kg_m3 * math.pi * (o.a_m * o.b_m * o.l_m - i.a_m * i.b_m * i.l_m)
-               for o, i in zip(layers, layers[1:]))
+               for o, i in zip(layers, layers[1:], strict=False))
     (target,) = resolve_targets(run, ["subject.segment.mass_kg"], field="t")
     assert target.derived and target.baseline == pytest.approx(mass, rel=1e-12)
 

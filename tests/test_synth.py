@@ -1,4 +1,5 @@
-"""The synthetic shoulder: deterministic, shaped like the thesis subject, in a scan frame that is not the model frame."""
+"""The synthetic shoulder: deterministic, shaped like the thesis subject, in a scan frame that is not the model
+frame."""
 
 from __future__ import annotations
 
