@@ -10,6 +10,7 @@ Prints ``BENCH <name>=<median seconds> s``.
 from __future__ import annotations
 
 import sys
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -61,13 +62,12 @@ def main():
         arms, m_req, cap, pcsa = problem(n_lines)
         res = static_optimisation(arms, m_req, cap, pcsa)
         name = f"optimisation_91x{n_lines}"
-        bench(f"{name}_s", median_time(lambda: static_optimisation(arms, m_req, cap, pcsa),
-                                       repeat=repeat), "s")
+        bench(f"{name}_s", median_time(partial(static_optimisation, arms, m_req, cap, pcsa), repeat=repeat), "s")
         bench(f"{name}_frames_needing_reserve", int(res.needs_reserve.sum()), "frames")
         bench(f"{name}_max_iterations", int(res.iterations.max()), "iterations")
         bench(f"{name}_movement_axis_s",
-              median_time(lambda: static_optimisation(arms, m_req, cap, pcsa, enforce="movement_axis",
-                                                      axis=[0.0, 0.0, 1.0]), repeat=repeat), "s")
+              median_time(partial(static_optimisation, arms, m_req, cap, pcsa, enforce="movement_axis",
+                                  axis=[0.0, 0.0, 1.0]), repeat=repeat), "s")
 
 
 if __name__ == "__main__":

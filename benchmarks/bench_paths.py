@@ -12,8 +12,8 @@ from _common import bench, median_time  # noqa: E402
 from msk_pipeline.config import load_subject  # noqa: E402
 from msk_pipeline.core.kinematics import movement_kinematics  # noqa: E402
 from msk_pipeline.core.paths import compute_paths  # noqa: E402
-from msk_pipeline.testing.models import two_line_model  # noqa: E402
 from msk_pipeline.model.build import model_from_tables  # noqa: E402
+from msk_pipeline.testing.models import two_line_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -11,9 +11,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import bench, median_time  # noqa: E402
 
 from msk_pipeline.config.load import load_run_config  # noqa: E402
-from msk_pipeline.testing.models import two_line_model  # noqa: E402
 from msk_pipeline.model.build import build_model  # noqa: E402
 from msk_pipeline.model.simulation import forces_for_paths, kinematics_of, paths_of, simulate_model  # noqa: E402
+from msk_pipeline.testing.models import two_line_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,8 +25,12 @@ def main() -> None:
     kin = kinematics_of(run)
     paths = paths_of(run, model, kin.rotation, with_points=False)
     t = {}
-    t0 = time.perf_counter(); paths_of(run, model, kin.rotation, with_points=False); t["paths"] = time.perf_counter() - t0
-    t0 = time.perf_counter(); forces_for_paths(run, model, kin, paths); t["moments+forces"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    paths_of(run, model, kin.rotation, with_points=False)
+    t["paths"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    forces_for_paths(run, model, kin, paths)
+    t["moments+forces"] = time.perf_counter() - t0
     print("# where the time goes (one call): " + ", ".join(f"{k} {v * 1e3:.1f} ms" for k, v in t.items()))
     big = two_line_model(1000, seed=2)
     bench("simulate_1000lines_s", median_time(lambda: simulate_model(run, big, with_points=False), repeat=3), "s")

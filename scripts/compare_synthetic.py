@@ -53,7 +53,7 @@ def _matched(ids, parts, rec, gt, key) -> dict:
         ref = np.array([v[key] for v in gt["lines"].values() if v["part"] == part])
         cost = np.linalg.norm(rec[sel, None] - ref[None], axis=-1)
         r, c = linear_sum_assignment(cost)
-        out.update({ids[sel[i]]: round(float(cost[i, j]), 2) for i, j in zip(r, c)})
+        out.update({ids[sel[i]]: round(float(cost[i, j]), 2) for i, j in zip(r, c, strict=True)})
     return out
 
 
@@ -61,7 +61,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--run", default="abduction")
     args = ap.parse_args()
-    res = compare(ROOT / "data" / "processed" / args.run, ROOT / "data" / "raw" / "synthetic_shoulder" / "ground_truth.json")
+    res = compare(ROOT / "data" / "processed" / args.run,
+                  ROOT / "data" / "raw" / "synthetic_shoulder" / "ground_truth.json")
     print(f"GH centre: {res['gh_centre_mm']:.2f} mm from the generator's")
     for key in ("origin", "insertion", "torus"):
         d = np.array(list(res[key].values()))

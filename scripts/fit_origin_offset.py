@@ -33,7 +33,7 @@ def roles(model, path_model="torus"):
         kin = movement_kinematics(mv)
         lengths = compute_paths(model, kin.rotation, path_model=path_model, bulging=False).lengths
         mean_arm = -(lengths[-1] - lengths[0]) / np.radians(90.0)
-        out[mv] = {lid: float(a) for lid, a in zip(model.line_ids, mean_arm)}
+        out[mv] = {lid: float(a) for lid, a in zip(model.line_ids, mean_arm, strict=True)}
     return out
 
 
