@@ -57,7 +57,7 @@ def section_segment(lines: list[str], derived: pd.DataFrame) -> None:
     rows = []
     for layer, ref in TABLE_8_5.items():
         got = [d.get((f"{ax}_{layer}", "segment"), np.nan) for ax in ("i_xx", "i_yy", "i_zz")]
-        rows.append([layer] + [f"{g:.4g} ({r:.2g}, {100 * (g - r) / r:+.1f} %)" for g, r in zip(got, ref)])
+        rows.append([layer] + [f"{g:.4g} ({r:.2g}, {100 * (g - r) / r:+.1f} %)" for g, r in zip(got, ref, strict=True)])
     tot = [d.get((f"{ax}_total", "segment"), np.nan) for ax in ("i_xx", "i_yy", "i_zz")]
     rows.append(["total"] + [f"{t:.4g}" for t in tot])
     lines.append(table(rows, ["layer", "I_xx kg m² (thesis)", "I_yy", "I_zz"]))
@@ -82,7 +82,8 @@ def section_hill(lines: list[str], derived: pd.DataFrame) -> None:
 def section_lengths(lines: list[str]) -> None:
     lines.append("## Rest lengths (Table 9.2, Section 8.6.1)\n")
     rows = []
-    for run, label in (("thesis_abduction", "default reading (offset fitted)"), ("thesis_abduction_literal", "literal Table 8.2")):
+    for run, label in (("thesis_abduction", "default reading (offset fitted)"),
+                       ("thesis_abduction_literal", "literal Table 8.2")):
         df = load(run, "lengths.csv")
         if df is None:
             continue
@@ -131,7 +132,9 @@ def section_forces(lines: list[str]) -> None:
         lines.append("\nPart totals: " + ", ".join(
             f"{p} peak {per_frame[p].max():.1f} N at {per_frame[p].idxmax():g}°" for p in per_frame.columns))
         need = reserve[reserve > 1e-6]
-        lines.append(f"\nReserve torques: {'none' if need.empty else f'{len(need)} frame(s), {need.index.min():g}-{need.index.max():g}°, peak {need.max():.3g} N m'}.\n")
+        frames = (f"{len(need)} frame(s), {need.index.min():g}-{need.index.max():g}°, peak {need.max():.3g} N m"
+                  if not need.empty else "none")
+        lines.append(f"\nReserve torques: {frames}.\n")
         if run.startswith("thesis_flexion"):
             rows = []
             for part, (f_ref, a_ref) in TABLE_9_1.items():
@@ -390,7 +393,7 @@ def section_proof(lines: list[str], models: dict) -> None:
     for j, lid in enumerate(base.line_ids):
         c = (base.torus_h[j] - base.gh_h) * 1000.0
         row = [lid]
-        for name, ms in readings.items():
+        for ms in readings.values():
             o = ms["abduction"].origin_g[j] * 1000.0
             abd = S.crossing_angles(o[None], "abduction")[0]
             flx = S.crossing_angles(o[None], "flexion")[0]
@@ -446,7 +449,8 @@ def section_emg_skill(lines: list[str]) -> None:
         "against the movement-axis component of the required moment (SS_M); SS > 0 beats the baseline "
         "(docs/interpretation.md, “EMG skill”). The baselines' own r is what a curve with no muscle model in it "
         "scores. A part force that is mostly passive (a stretched line, third column) can follow the EMG's rise "
-        "without any activation. Rows of validation.csv (`emg_skill_vs_sin`, `emg_skill_vs_moment`, `emg_pearson_r_force`, "
+        "without any activation. Rows of validation.csv (`emg_skill_vs_sin`, `emg_skill_vs_moment`, "
+        "`emg_pearson_r_force`, "
         "`emg_order_agreement`, `emg_order_kendall_tau`; column `path_model`).\n")
     passive = {}
     for mov in S.MOVEMENTS:

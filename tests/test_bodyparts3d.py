@@ -65,7 +65,7 @@ def test_stage_outputs(bp3d):
     assert (pcsa["n_lines"] >= 1).all()
     assert pcsa.groupby("part")["n_lines"].first().to_dict() == lines.groupby("part").size().to_dict()
     assert list(lines["line_id"]) == list(tori["line_id"])
-    for part, n in zip(pcsa["part"], pcsa["n_lines"]):
+    for part, n in zip(pcsa["part"], pcsa["n_lines"], strict=True):
         assert list(lines.loc[lines["part"] == part, "line_id"]) == [f"{part}{k}" for k in range(1, n + 1)]
     # PCSA = volume / length with the atlas volumes (PROVENANCE.md: 93.17, 54.99, 170.27 cm3)
     assert pcsa["volume_cm3"].round(1).tolist() == [93.2, 55.0, 170.3]

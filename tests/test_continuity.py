@@ -27,9 +27,9 @@ import json
 import numpy as np
 import pytest
 
+from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.paths import compute_paths, rest_lengths
-from msk_pipeline.core.flags import PathFlag
 from tests.conftest import CONFIGS, ROOT, shared_or_skip
 
 MOVEMENTS = {"abduction": ("abduction", None, 90.0), "flexion": ("flexion", None, 90.0),
@@ -57,7 +57,7 @@ def _moment_arms(model, kin, angles_deg, rule="smooth"):
     """Minus dL/dtheta (mm) of the torus and via-point paths by central differences."""
     up = _lengths(model, kin.at_angles(np.asarray(angles_deg) + FD_DEG), rule)
     down = _lengths(model, kin.at_angles(np.asarray(angles_deg) - FD_DEG), rule)
-    return [-(u - d) / (2 * np.radians(FD_DEG)) * 1e3 for u, d in zip(up, down)]
+    return [-(u - d) / (2 * np.radians(FD_DEG)) * 1e3 for u, d in zip(up, down, strict=True)]
 
 
 def _height(model, kin, angle_deg):
@@ -114,8 +114,9 @@ def _bundled_model(thesis_model):
     lines = [truth["lines"][lid] for lid in thesis_model.line_ids]
     origin = np.array([ln["origin_global_mm"] for ln in lines]) * 1e-3
     torus = np.array([ln["torus_humerus_mm"] for ln in lines]) * 1e-3
-    model = thesis_model.replace(origin_g=origin, insertion_h=np.array([ln["insertion_humerus_mm"] for ln in lines]) * 1e-3,
-                                 torus_h=torus, gh_h=np.asarray(truth["gh_center_humerus_mm"]) * 1e-3)
+    insertion = np.array([ln["insertion_humerus_mm"] for ln in lines]) * 1e-3
+    model = thesis_model.replace(origin_g=origin, insertion_h=insertion, torus_h=torus,
+                                 gh_h=np.asarray(truth["gh_center_humerus_mm"]) * 1e-3)
     return model.replace(torus_radius=np.abs(model.origin_rest_h[:, 2] - torus[:, 2]))
 
 
@@ -126,8 +127,8 @@ def bp3d_model(tmp_path_factory):
     from msk_pipeline.io.manifest import RunFolder
     from msk_pipeline.io.meshes import load_mesh, mesh_bytes
     from msk_pipeline.mesh.jobs import mesh_name
-    from msk_pipeline.stages.attachments import run_attachments
     from msk_pipeline.model.build import build_model
+    from msk_pipeline.stages.attachments import run_attachments
     from msk_pipeline.stages.inputs import read_front_end
     from msk_pipeline.stages.tori import run_tori
 

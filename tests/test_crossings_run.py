@@ -64,7 +64,7 @@ def test_crossings_csv_matches_the_closed_form(abduction):
     lines = [line for muscle in att["muscles"] for part in muscle["parts"] for line in part["lines"]]
     offset = np.asarray(att.get("origin_offset_mm", [0, 0, 0]), float)
     origin = np.array([line["origin_mm"] for line in lines], float) + offset
-    theta = dict(zip([line["id"] for line in lines], closed_form_deg(origin, "abduction")))
+    theta = dict(zip([line["id"] for line in lines], closed_form_deg(origin, "abduction"), strict=True))
     crossed = t[t["crossing_deg"].notna()]
     assert set(crossed["line_id"]) == {lid for lid, a in theta.items() if 0 <= a <= 90}
     err = [abs(r.crossing_deg - theta[r.line_id]) for r in crossed.itertuples()]

@@ -127,7 +127,7 @@ def test_emg_rows_per_path_model():
     assert {"emg_pearson_r_force", "emg_pearson_r_activation"} <= set(rows["quantity"])
     assert rows["units"].eq("-").all()
     undefined = rows[rows["model_value"].isna()]
-    assert list(zip(undefined["quantity"], undefined["path_model"])) == [("emg_order_kendall_tau", "")]
+    assert list(zip(undefined["quantity"], undefined["path_model"], strict=True)) == [("emg_order_kendall_tau", "")]
     # without the EMG curves only the existing Pearson rows
     assert set(emg_rows(cmp)["quantity"]) == {"emg_pearson_r_force", "emg_pearson_r_activation"}
 

@@ -27,10 +27,17 @@ from msk_pipeline.errors import MskError
 from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.mesh.attachments import assign_tori
 from msk_pipeline.mesh.frames import ShoulderFrames
-from msk_pipeline.mesh.sections import (bone_section, part_section, section_ellipse, section_polygon,
-                                        torus_centres, torus_radii)
 from msk_pipeline.mesh.jobs import mesh_name
-from msk_pipeline.stages.attachments import STAGE as ATT_STAGE, MeshReader
+from msk_pipeline.mesh.sections import (
+    bone_section,
+    part_section,
+    section_ellipse,
+    section_polygon,
+    torus_centres,
+    torus_radii,
+)
+from msk_pipeline.stages.attachments import STAGE as ATT_STAGE
+from msk_pipeline.stages.attachments import MeshReader
 
 STAGE = "tori"
 #: A torus whose radius (height of the origin above the torus plane) is below this is refused.
@@ -59,7 +66,7 @@ def compute_tori(run, reader: MeshReader):
         i_h = group[["insertion_x_mm", "insertion_y_mm", "insertion_z_mm"]].to_numpy(float)
         tori = tori[assign_tori(o_h, i_h, tori)]
         radius = torus_radii(tori[:, 2], o_h[:, 2])
-        for line_id, t, r in zip(group["line_id"], tori, radius):
+        for line_id, t, r in zip(group["line_id"], tori, radius, strict=True):
             if r < MIN_RADIUS_MM:
                 raise MskError(f"torus radius {r:.3f} mm of line {line_id} is below {MIN_RADIUS_MM} mm: "
                                "its origin lies in the torus plane (Step II of Section 7.2)",

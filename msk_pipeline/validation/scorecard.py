@@ -217,7 +217,7 @@ def score_roles(moment_arms: pd.DataFrame, movement: str, *, crossings: pd.DataF
             else:
                 reason = f"wrong sign at {bad.sum()} angle(s) from {first:g}° (no torus-plane crossing)"
             if ref is not None:
-                other = ref.reindex(list(zip([lid] * int(bad.sum()), a[bad]))).to_numpy(float)
+                other = ref.reindex(list(zip([lid] * int(bad.sum()), a[bad], strict=True))).to_numpy(float)
                 reason += (f"; {reference_name} has the stated sign at {int((other * sign > 0).sum())} of "
                            "these angles")
         rows.append({"movement": movement, "line_id": lid, "part": g["part"].iloc[0],
@@ -354,7 +354,7 @@ def score_forces(simulation: pd.DataFrame, movement: str, *, crossings: pd.DataF
             hit = bool(max(errs) <= ANGLE_TOL_DEG)
             model = ", ".join(f"{lid} {p.loc[lid, 'peak_angle_deg']:g}°" for lid in chosen)
             if not hit:
-                reason = _angle_reason([lid for lid, e in zip(chosen, errs) if e > ANGLE_TOL_DEG], p,
+                reason = _angle_reason([lid for lid, e in zip(chosen, errs, strict=True) if e > ANGLE_TOL_DEG], p,
                                        s["thesis"], cross)
         elif kind == "inactive":
             v = p.loc[lines, "peak_force_n"]
