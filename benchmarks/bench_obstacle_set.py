@@ -13,13 +13,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench, median_time  # noqa: E402
+from _common import bench, median_time
 
-from msk_pipeline.config import load_subject  # noqa: E402
-from msk_pipeline.core.kinematics import movement_kinematics  # noqa: E402
-from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles  # noqa: E402
-from msk_pipeline.core.paths.obstacle_set import obstacle_set_paths  # noqa: E402
-from msk_pipeline.model.build import model_from_tables  # noqa: E402
+from msk_pipeline.config import load_subject
+from msk_pipeline.core.kinematics import movement_kinematics
+from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles
+from msk_pipeline.core.paths.obstacle_set import obstacle_set_paths
+from msk_pipeline.model.build import model_from_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,12 +17,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench, median_time  # noqa: E402
+from _common import bench, median_time
 
-from msk_pipeline.core.dynamics import required_moment  # noqa: E402
-from msk_pipeline.core.kinematics import axis_angle_matrix  # noqa: E402
-from msk_pipeline.core.model import A_REST, Segment  # noqa: E402
-from msk_pipeline.core.optimisation import static_optimisation  # noqa: E402
+from msk_pipeline.core.dynamics import required_moment
+from msk_pipeline.core.kinematics import axis_angle_matrix
+from msk_pipeline.core.model import A_REST, Segment
+from msk_pipeline.core.optimisation import static_optimisation
 
 GH_H = np.array([0.0, 0.0, -0.13551])
 SEGMENT = Segment(mass=3.05, inertia_cog=np.diag([0.0253, 0.0277, 0.0053]))

@@ -7,13 +7,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench, median_time  # noqa: E402
+from _common import bench, median_time
 
-from msk_pipeline.config import load_subject  # noqa: E402
-from msk_pipeline.core.kinematics import movement_kinematics  # noqa: E402
-from msk_pipeline.core.paths import compute_paths  # noqa: E402
-from msk_pipeline.model.build import model_from_tables  # noqa: E402
-from msk_pipeline.testing.models import two_line_model  # noqa: E402
+from msk_pipeline.config import load_subject
+from msk_pipeline.core.kinematics import movement_kinematics
+from msk_pipeline.core.paths import compute_paths
+from msk_pipeline.model.build import model_from_tables
+from msk_pipeline.testing.models import two_line_model
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -22,11 +22,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench  # noqa: E402
+from _common import bench
 
-from msk_pipeline.config.load import load_run_config  # noqa: E402
-from msk_pipeline.config.sensitivity import SensitivityConfig  # noqa: E402
-from msk_pipeline.stages.sensitivity import run_sensitivity  # noqa: E402
+from msk_pipeline.config.load import load_run_config
+from msk_pipeline.config.sensitivity import SensitivityConfig
+from msk_pipeline.stages.sensitivity import run_sensitivity
 
 
 def main() -> None:

@@ -8,12 +8,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench, median_time  # noqa: E402
+from _common import bench, median_time
 
-from msk_pipeline.config.load import load_run_config  # noqa: E402
-from msk_pipeline.model.build import build_model  # noqa: E402
-from msk_pipeline.model.simulation import forces_for_paths, kinematics_of, paths_of, simulate_model  # noqa: E402
-from msk_pipeline.testing.models import two_line_model  # noqa: E402
+from msk_pipeline.config.load import load_run_config
+from msk_pipeline.model.build import build_model
+from msk_pipeline.model.simulation import forces_for_paths, kinematics_of, paths_of, simulate_model
+from msk_pipeline.testing.models import two_line_model
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -69,7 +69,7 @@ class _RunLogHandler(logging.FileHandler):
         if not self.broken:
             super().emit(record)
 
-    def handleError(self, record):  # noqa: N802 (logging's name)
+    def handleError(self, record):  # (logging's name)
         self.broken = True
 
     def close(self):

@@ -33,9 +33,9 @@ import pandas as pd
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from msk_pipeline.io.atomic import atomic_write_text, write_csv  # noqa: E402
-from msk_pipeline.validation import emg as E  # noqa: E402
-from msk_pipeline.validation.references import CORRIDOR_COLUMNS, ackland_corridors, validate_corridors  # noqa: E402
+from msk_pipeline.io.atomic import atomic_write_text, write_csv
+from msk_pipeline.validation import emg as E
+from msk_pipeline.validation.references import CORRIDOR_COLUMNS, ackland_corridors, validate_corridors
 
 OPENSIM_FILES = ("MoBL_ARMS_41.csv", "Wu_shoulder_via_points.csv", "TSM_Seth2019_subject.csv", "DAS4_v4.csv",
                  "corridors.csv", "muscle_parameters.csv")

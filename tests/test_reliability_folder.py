@@ -195,7 +195,7 @@ def test_disk_full_is_one_line_naming_the_file(tmp_path):
         assert leftovers == []
 
 
-def test_a_finished_run_on_read_only_media_says_up_to_date(tmp_path, fast_validate):  # noqa: F811
+def test_a_finished_run_on_read_only_media_says_up_to_date(tmp_path, fast_validate):
     cfg = write_run(tmp_path)
     assert invoke("-q", "run", cfg).exit_code == 0
     folder = tmp_path / "processed"

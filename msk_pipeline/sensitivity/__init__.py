@@ -11,7 +11,7 @@
 The stage that ties them together is :func:`msk_pipeline.stages.sensitivity.run_sensitivity`.
 """
 
-from msk_pipeline.sensitivity.execution import Failure, SampleResults, run_samples  # noqa: F401
-from msk_pipeline.sensitivity.parameters import ModelFunction, Perturbation, Target, Variable  # noqa: F401
+from msk_pipeline.sensitivity.execution import Failure, SampleResults, run_samples
+from msk_pipeline.sensitivity.parameters import ModelFunction, Perturbation, Target, Variable
 
 __all__ = ["Failure", "ModelFunction", "Perturbation", "SampleResults", "Target", "Variable", "run_samples"]

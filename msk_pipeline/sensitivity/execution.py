@@ -106,7 +106,7 @@ def evaluate_chunk(fn: Callable, start: int, xs: np.ndarray, output_shape: tuple
             if yi.shape != tuple(output_shape):
                 raise MskError(f"evaluation returned shape {yi.shape}, expected {tuple(output_shape)}")
             y[i] = yi
-        except Exception as exc:   # noqa: BLE001 - every failure is recorded, none is lost
+        except Exception as exc:   # every failure is recorded, none is lost
             errors[i] = _one_line(exc) or type(exc).__name__
     return start, y, errors
 
@@ -150,7 +150,7 @@ class ChunkStore:
         try:
             with np.load(path, allow_pickle=False) as z:
                 return {k: z[k] for k in z.files}
-        except Exception:   # noqa: BLE001 - a damaged chunk is evaluated again
+        except Exception:   # a damaged chunk is evaluated again
             return None
 
     def write(self, start: int, y: np.ndarray, errors: Sequence[str]) -> None:
@@ -208,7 +208,7 @@ def _dask(fn, tasks, shape, scheduler) -> Iterator:
             start, n = pending.pop(fut.key)
             try:
                 out = fut.result()
-            except Exception as exc:   # noqa: BLE001 - a lost worker fails its chunk only
+            except Exception as exc:   # a lost worker fails its chunk only
                 out = (start, np.full((n, *shape), np.nan), [_one_line(exc)] * n)
             fut.release()
             yield out

@@ -17,9 +17,9 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
 
 STYLE: dict[Any, Any] = {   # rc keys (matplotlib types them as literals)
     "svg.hashsalt": "msk-pipeline", "svg.fonttype": "path", "font.size": 8, "axes.titlesize": 9,
