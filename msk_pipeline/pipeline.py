@@ -7,6 +7,7 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from msk_pipeline.config.load import Run
 from msk_pipeline.errors import ConfigError, Diagnostics, MskError
@@ -84,7 +85,7 @@ def params_digest(run: Run, stage: Stage) -> str:
     values = {**run.config.model_dump(mode="json"), "subject": run.subject.model_dump(mode="json")}
     chosen = {}
     for key in stage.params:
-        node = values
+        node: Any = values
         for part in key.split("."):
             node = node.get(part) if isinstance(node, dict) else None
         chosen[key] = node

@@ -31,7 +31,7 @@ import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -50,7 +50,10 @@ _SUFFIX_RE = re.compile(r"^(?P<stem>.+?)_(?P<unit>" + "|".join(sorted(UNIT_SUFFI
 _VALUE_WITH_UNIT = re.compile(r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[A-Za-z%/^0-9 ]*[A-Za-z%]+\s*$")
 
 
-_SafeBase = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml when present: same grammar, faster
+if TYPE_CHECKING:
+    from yaml import SafeLoader as _SafeBase
+else:
+    _SafeBase = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml when present: same grammar, faster
 
 
 class _UniqueKeyLoader(_SafeBase):

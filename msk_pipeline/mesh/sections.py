@@ -77,8 +77,7 @@ def grid_nodes(polygon, *, spacing_mm: float = 1.0) -> np.ndarray:
     x0, y0, x1, y1 = polygon.bounds
     xs = np.arange(np.ceil(x0 / spacing_mm), np.floor(x1 / spacing_mm) + 1) * spacing_mm
     ys = np.arange(np.ceil(y0 / spacing_mm), np.floor(y1 / spacing_mm) + 1) * spacing_mm
-    X, Y = np.meshgrid(xs, ys)
-    X, Y = X.ravel(), Y.ravel()
+    X, Y = (g.ravel() for g in np.meshgrid(xs, ys))
     inside = shapely.contains_xy(polygon, X, Y)
     return np.c_[X[inside], Y[inside]]
 

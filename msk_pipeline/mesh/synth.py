@@ -274,7 +274,8 @@ def add_segmentation_defects(vertices: np.ndarray, faces: np.ndarray, *, rng: np
     tri = v[f]
     # slivers and tiny triangles: split chosen faces in three around a new vertex
     chosen = rng.choice(len(f), size=n_slivers + n_tiny, replace=False)
-    new_v, new_f = [], []
+    new_v: list[np.ndarray] = []
+    new_f: list[list[int]] = []
     for k, fi in enumerate(chosen):
         a, b, c = tri[fi]
         if k < n_slivers:
@@ -443,7 +444,8 @@ def write_synthetic_subject(out_dir: str | Path, subject, *, seed: int = 0,
     raw, truth = synthetic_shoulder(lines_from_subject(subject), seed=seed, raw_edge_mm=raw_edge_mm)
     written = []
     for name, filename in RAW_FILES.items():
-        data = raw_file_bytes(*raw[name], Path(filename).suffix.lstrip("."))
+        vertices, faces = raw[name]
+        data = raw_file_bytes(vertices, faces, Path(filename).suffix.lstrip("."))
         written.append(atomic_write_bytes(out_dir / filename, data))
     text = json.dumps(truth, indent=2, sort_keys=True) + "\n"
     written.append(atomic_write_bytes(out_dir / "ground_truth.json", text.encode("utf-8")))

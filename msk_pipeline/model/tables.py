@@ -112,7 +112,7 @@ def plausibility_table(result: SimulationResult, crossings: pd.DataFrame) -> pd.
     return pd.DataFrame(rows, columns=PLAUSIBILITY_COLUMNS)
 
 
-def simulation_tables(result: SimulationResult) -> dict[str, object]:
+def simulation_tables(result: SimulationResult) -> dict[str, pd.DataFrame | dict[str, np.ndarray]]:
     """The artefacts of a simulation as data frames and array dicts."""
     kin, model, paths, f = result.kinematics, result.model, result.paths, result.forces
     lengths = long_table(kin, model, {"length_mm": paths.lengths * 1e3})

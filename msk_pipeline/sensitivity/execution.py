@@ -118,8 +118,15 @@ class ChunkStore:
     def __init__(self, root: str | Path | None):
         self.root = None if root is None else Path(root)
 
+    @property
+    def folder(self) -> Path:
+        """The store's folder (an error for a store without one)."""
+        if self.root is None:
+            raise MskError("this sample store has no folder")
+        return self.root
+
     def chunk_path(self, start: int) -> Path:
-        return self.root / f"{CHUNK_PREFIX}{start:09d}.npz"
+        return self.folder / f"{CHUNK_PREFIX}{start:09d}.npz"
 
     def open(self, meta: dict, *, resume: bool) -> set[int]:
         """Prepare the store for ``meta``; returns the starts of complete chunks kept."""
@@ -277,19 +284,21 @@ def run_samples(fn: Callable[[np.ndarray], Any], X: np.ndarray, *, output_shape:
             n_evaluated += len(y)
             bar.update(len(y))
 
+    y_out: np.ndarray
     if y_mem is None:
         # assemble into a file-backed array: the parent's memory does not grow with the samples
-        y_out = np.lib.format.open_memmap(chunks.root / RESULTS_FILE, mode="w+", dtype=np.float64,
-                                          shape=(n, *shape))
+        y_file = np.lib.format.open_memmap(chunks.folder / RESULTS_FILE, mode="w+", dtype=np.float64,
+                                           shape=(n, *shape))
         for s in starts:
             chunk = chunks.read(chunks.chunk_path(s))
             if chunk is None or chunk["y"].shape != (min(chunk_size, n - s), *shape):
                 raise MskError("chunk is missing or damaged after the run", file=str(chunks.chunk_path(s)))
-            y_out[s:s + len(chunk["y"])] = chunk["y"]
+            y_file[s:s + len(chunk["y"])] = chunk["y"]
             for i, e in enumerate(chunk["error"]):
                 if e:
                     errors_mem[s + i] = str(e)
-        y_out.flush()
+        y_file.flush()
+        y_out = y_file
     else:
         y_out = y_mem
     failures = [Failure(i, X[i].copy(), errors_mem[i]) for i in sorted(errors_mem)]

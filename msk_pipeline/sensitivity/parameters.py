@@ -38,6 +38,8 @@ from msk_pipeline.config.subject import SubjectConfig
 from msk_pipeline.errors import ConfigError, MskError
 
 Key = str | int
+#: one sample: a value per variable
+Sample = Sequence[float] | np.ndarray
 #: forces stored per evaluation, in this order along the first output axis
 FORCES = ("total", "active")
 #: summaries stored per evaluation, in this order along the second output axis
@@ -61,6 +63,7 @@ def expand_pattern(data: Any, pattern: str) -> list[tuple[Key, ...]]:
             elif key in node:
                 walk(node[key], rest, path + (key,))
         elif isinstance(node, (list, tuple)):
+            idx: Sequence[int]
             if key == "*":
                 idx = range(len(node))
             elif key.lstrip("-").isdigit():
@@ -87,10 +90,7 @@ def set_path(data: Any, path: Sequence[Key], value: Any) -> Any:
     if not path:
         return value
     k, rest = path[0], path[1:]
-    if isinstance(data, (list, tuple)):
-        new = list(data)
-    else:
-        new = dict(data)
+    new: Any = list(data) if isinstance(data, (list, tuple)) else dict(data)
     new[k] = set_path(data[k], rest, value)
     return new
 
@@ -147,16 +147,16 @@ def derived_values(run: Run, *, mass: bool = True, radii: bool = True) -> dict[s
     out: dict[str, float] = {}
     mass = mass and subject.segment.mass_kg is None
     radii = radii and all(p.lines is not None for p in subject.parts) and any(
-        line.torus_radius_mm is None for p in subject.parts for line in p.lines)
+        line.torus_radius_mm is None for p in subject.parts for line in p.lines or [])
     model = model_from_tables(subject) if radii else None
     if mass:
         seg = model.segment if model is not None else segment_of(subject)[0]
         out["subject.segment.mass_kg"] = float(seg.mass)
-    if radii:
+    if model is not None:                  # radii to derive
         radius_mm = dict(zip(model.line_ids, np.asarray(model.torus_radius) * 1e3, strict=True))
         for m_i, muscle in enumerate(subject.muscles):
             for p_i, part in enumerate(muscle.parts):
-                for l_i, line in enumerate(part.lines):
+                for l_i, line in enumerate(part.lines or []):
                     if line.torus_radius_mm is None:
                         key = dotted("subject", ("muscles", m_i, "parts", p_i, "lines", l_i, "torus_radius_mm"))
                         out[key] = float(radius_mm[line.id])
@@ -225,9 +225,9 @@ class Perturbation:
     def names(self) -> list[str]:
         return [v.name for v in self.variables]
 
-    def assignments(self, x: Sequence[float]) -> list[tuple[Target, float, float]]:
-        """(target, value, relative change %) for every target moved by ``x``."""
-        x = np.asarray(x, dtype=float)
+    def assignments(self, sample: Sample) -> list[tuple[Target, float, float]]:
+        """(target, value, relative change %) for every target moved by ``sample``."""
+        x = np.asarray(sample, dtype=float)
         if x.shape != (len(self.variables),):
             raise MskError(f"expected {len(self.variables)} sample values, got shape {x.shape}")
         out = []
@@ -238,7 +238,7 @@ class Perturbation:
                 out.append((t, v, float(xi) if var.mode == "relative_pct" else np.nan))
         return out
 
-    def __call__(self, x: Sequence[float]) -> Run:
+    def __call__(self, x: Sample) -> Run:
         todo = self.assignments(x)
         if not todo:
             return self.base
@@ -328,7 +328,7 @@ def line_layout(run: Run) -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]
         return tuple(model.line_ids), tuple(model.part_ids), np.asarray(model.part_index, dtype=int)
     ids, idx = [], []
     for i, p in enumerate(parts):
-        for line in p.lines:
+        for line in p.lines or []:
             ids.append(line.id)
             idx.append(i)
     return tuple(ids), tuple(p.id for p in parts), np.asarray(idx, dtype=int)
@@ -356,7 +356,7 @@ class ModelFunction:
     def output_shape(self) -> tuple[int, int, int]:
         return (len(FORCES), len(SUMMARIES), len(self.line_ids) + len(self.part_ids))
 
-    def __call__(self, x: Sequence[float]) -> np.ndarray:
+    def __call__(self, x: Sample) -> np.ndarray:
         run = self.perturbation(x)
         result = self.evaluator(run)
         ids = tuple(getattr(result, "line_ids", self.line_ids))

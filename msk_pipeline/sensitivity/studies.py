@@ -18,7 +18,8 @@ import pandas as pd
 
 from msk_pipeline import __version__
 from msk_pipeline.config.load import Run
-from msk_pipeline.config.sensitivity import SensitivityConfig
+from msk_pipeline.config.sensitivity import Movement, SensitivityConfig
+from msk_pipeline.errors import MskError
 from msk_pipeline.io.manifest import config_hash
 from msk_pipeline.sensitivity import global_analysis as ga
 from msk_pipeline.sensitivity import oat
@@ -94,7 +95,8 @@ def plan_studies(run: Run, cfg: SensitivityConfig, *, evaluator: Callable[[Run],
     evaluator = evaluator or default_evaluator
     seed = run.config.seed if cfg.seed is None else cfg.seed
     studies: list[Study] = []
-    for kind in cfg.movements or [None]:
+    kinds: list[Movement | None] = list(cfg.movements) if cfg.movements else [None]
+    for kind in kinds:
         mrun = with_movement(run, kind)
         movement = mrun.config.movement.name
         derived = derived_values(mrun)
@@ -139,6 +141,8 @@ def _selected(res: SampleResults, cfg: SensitivityConfig) -> np.ndarray:
 
 def _oat_frame(study: Study, res: SampleResults, cfg: SensitivityConfig) -> pd.DataFrame:
     names, kinds, parts = _output_meta(study.fn)
+    if study.rows is None or study.inputs is None:
+        raise MskError(f"OAT study {study.label} has no design rows")
     t = oat.oat_table(_selected(res, cfg), study.rows, input_names=study.inputs, output_names=names,
                       output_kinds=kinds, ns_threshold_pct=cfg.oat.ns_threshold_pct,
                       min_force_n=cfg.oat.min_force_n)
@@ -155,21 +159,24 @@ def _global_frame(study: Study, res: SampleResults, cfg: SensitivityConfig) -> t
     y = _selected(res, cfg)
     names, kinds, parts = _output_meta(study.fn)
     seed = ga.salib_seed(study.seed, f"{study.kind}_analysis")
+    if study.problem is None:
+        raise MskError(f"global study {study.label} has no SALib problem")
+    t2: pd.DataFrame | None
     if study.kind == "sobol":
-        c = cfg.sobol
+        s = cfg.sobol
         t, t2 = ga.sobol_tables(study.problem, study.X, y, output_names=names,
-                                second_order=c.second_order, resamples=c.resamples, conf_level=c.conf_level,
+                                second_order=s.second_order, resamples=s.resamples, conf_level=s.conf_level,
                                 seed=seed)
     else:
-        c = cfg.morris
-        t = ga.morris_table(study.problem, study.X, y, output_names=names, levels=c.levels,
-                            resamples=c.resamples, conf_level=c.conf_level, seed=seed)
+        m = cfg.morris
+        t = ga.morris_table(study.problem, study.X, y, output_names=names, levels=m.levels,
+                            resamples=m.resamples, conf_level=m.conf_level, seed=seed)
         t = t.rename(columns={"mu": "mu_n", "mu_star": "mu_star_n", "mu_star_conf": "mu_star_conf_n",
                               "sigma": "sigma_n"})
         t2 = None
     kind_of, part_of = dict(zip(names, kinds, strict=True)), dict(zip(names, parts, strict=True))
     mean_of = dict(zip(names, np.asarray(y).mean(axis=0), strict=True))   # the output's mean over the samples [N]
-    out = []
+    out: list[pd.DataFrame | None] = []
     for frame in (t, t2):
         if frame is None:
             out.append(None)
@@ -204,7 +211,10 @@ def study_tables(done: list[tuple[Study, SampleResults]], cfg: SensitivityConfig
     problem line; ``failures`` lists every failed evaluation.
     """
     problems: list[str] = []
-    oat_frames, sobol_frames, s2_frames, morris_frames = [], [], [], []
+    oat_frames: list[pd.DataFrame] = []
+    sobol_frames: list[pd.DataFrame] = []
+    s2_frames: list[pd.DataFrame] = []
+    morris_frames: list[pd.DataFrame] = []
     for study, res in done:
         if study.kind == "oat":
             if not np.all(np.isfinite(res.y[0])):

@@ -51,7 +51,8 @@ def run_clean_mesh(run) -> list[Path]:
         return []
     folder = RunFolder(run.folder)
     cfg = config_hash({"unit": meshes.unit, "clean": meshes.clean.model_dump(mode="json")})
-    cleaned, rows, inputs, solids = [], [], {}, {}
+    cleaned, rows, inputs = [], [], {}
+    solids: dict[str, dict] = {}                 # content hash -> the job of a closed mesh
     for job in mesh_jobs(meshes):
         path = run.subject_file(job["file"])
         raw = load_mesh(path, unit=meshes.unit, name=job["name"])

@@ -75,7 +75,7 @@ def run_sensitivity(run: Run, *, jobs: int | None = None, scheduler: Any = None,
         done.append((study, res))
 
     folder = RunFolder(run.folder)
-    kw = {"stage": STAGE, "inputs": input_hashes(run),
+    kw: dict[str, Any] = {"stage": STAGE, "inputs": input_hashes(run),
           "config_sha256": config_hash({"run": without_sensitivity(run),
                                         "sensitivity": cfg.model_copy(update={"execution": type(ex)()})
                                         .model_dump(mode="json")})}

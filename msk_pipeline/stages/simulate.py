@@ -45,7 +45,7 @@ def run_simulate(run: Run) -> tuple[list, Diagnostics]:
     kw = {"stage": STAGE, "inputs": input_hashes(run), "config_sha256": stage_config_hash(run)}
     written = []
     for name, table in tables.items():
-        if name.endswith(".npz"):
+        if isinstance(table, dict):                 # the .npz artefacts
             written.append(folder.write_npz(name, table, **kw))
         else:
             written.append(folder.write_csv(name, table, **kw))

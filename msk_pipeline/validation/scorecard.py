@@ -31,6 +31,8 @@ an origin (x, y, z) in the global frame (X lateral, Y superior, Z posterior)
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -67,7 +69,7 @@ SC = ("SC1", "SC2")
 #: force of the largest of ``lines``), angle (peak angle of each of ``lines``), inactive (every one of
 #: ``lines``), comparable (peak of each of ``lines`` within a factor 2 of the largest of ``ref_lines``),
 #: minor (peak of each of ``lines`` below ``MINOR_SHARE`` of the largest of ``ref_lines``).
-FORCE_STATEMENTS = (
+FORCE_STATEMENTS: tuple[dict[str, Any], ...] = (
     {"id": "A1", "movement": "abduction", "kind": "most_active", "lines": AC_BUT_5, "rivals_excluded": (),
      "quote": "\"The results highlight the acromial part (except the line AC5) as the most active\"",
      "reading": "each of AC1-4, AC6, AC7 peaks above every other line"},
