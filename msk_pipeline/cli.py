@@ -229,7 +229,7 @@ def run_command(ctx: Context, config, force, with_sensitivity):
 
     Only stages whose inputs changed are rerun (like make); --force reruns all.
     """
-    names = [s.name for s in STAGES if s.name != "sensitivity" or with_sensitivity]
+    names = [s.name for s in STAGES if (s.name != "sensitivity" or with_sensitivity) and s.in_run]
     t0 = time.perf_counter()
     _guard(ctx, _execute, ctx, config, names, force=force)
     log.info("done in %.1f s", time.perf_counter() - t0)

@@ -21,6 +21,7 @@ class Stage:
     outputs: tuple[str, ...]
     needs_meshes: bool = False
     help: str = ""
+    in_run: bool = True  # run by `msk run` (export-osim is not: it is asked for by name)
 
     def load(self):
         return getattr(importlib.import_module(f"msk_pipeline.stages.{self.module}"), self.function)
@@ -42,6 +43,9 @@ STAGES: tuple[Stage, ...] = (
           "Moment arms by polynomial fit, finite differences and line of action; writes moment_arms.csv."),
     Stage("validate", "validate", "run_validate", ("validation.csv",), False,
           "Compare with literature, published models and EMG; writes validation.csv and reports/<run>/report.html."),
+    Stage("export-osim", "export_osim", "run_export_osim", ("osim_export.csv", "osim_fit.csv"), False,
+          "OpenSim model, movement and results; writes exports/<run>/<run>.osim, .mot, *.sto "
+          "(beside the output root) and osim_export.csv, osim_fit.csv.", in_run=False),
     Stage("sensitivity", "sensitivity", "run_sensitivity",
           ("sensitivity_failures.csv",), False,
           "One-at-a-time, Sobol and Morris sensitivity; writes sensitivity_*.csv and plots."),
