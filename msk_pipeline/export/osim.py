@@ -12,7 +12,7 @@ Bodies, frames and units (docs/interpretation.md, "OpenSim round trip"):
   rotations are those of :mod:`msk_pipeline.export.coordinates` (body-fixed
   Z-Y-X from the rest orientation); lengths in metres, angles in radians.
 
-Every line is a ``Thelen2003Muscle`` with a rigid tendon; its path is a
+Every line is a ``DeGrooteFregly2016Muscle`` with a rigid tendon; its path is a
 ``GeometryPath`` of ``PathPoint`` s (straight, via point), a ``GeometryPath``
 with one ``PathWrap`` (obstacle set) or a ``FunctionBasedPath`` whose length is
 a ``MultivariatePolynomialFunction`` of the three coordinates (torus).
@@ -33,9 +33,11 @@ from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.export.coordinates import AXES, COORDINATES
 
 OPENSIM_VERSION = "40600"
+#: the muscle class: a rigid-tendon Hill model with contractile, passive and damping elements
+MUSCLE = "DeGrooteFregly2016Muscle"
 JOINT = "glenohumeral"
 #: tendon slack length of the rigid tendon (m): OpenSim needs a positive one; it shortens the
-#: fibre by this much against the thesis's L (a 0.0006 % shift of L / L_opt for L_opt = 0.165 m)
+#: fibre by this much against the thesis's L (a shift of 6e-6 in L / L_opt for L_opt = 0.165 m)
 TENDON_SLACK_M = 1.0e-6
 #: mass of the welded scapula body (kg): it carries no dynamics (welded to ground); OpenSim needs > 0
 SCAPULA_MASS_KG = 1.0e-3
@@ -185,7 +187,7 @@ def _muscle(x: _X, spec: ModelExport, i: int, path: LinePath):
     h = m.hill
     d = hill_model.derive(h)
     lid = m.line_ids[i]
-    x.open("Thelen2003Muscle", name=lid)
+    x.open(MUSCLE, name=lid)
     x.leaf("min_control", "0")
     x.leaf("max_control", "1")
     if path.kind == "geometry":
@@ -228,13 +230,12 @@ def _muscle(x: _X, spec: ModelExport, i: int, path: LinePath):
     x.leaf("pennation_angle_at_optimal", "0")
     x.leaf("max_contraction_velocity", num(d.v_max[i] / h.l_opt[i]))
     x.leaf("ignore_tendon_compliance", "true")
-    x.leaf("default_fiber_length", num(h.l_opt[i]))
-    x.leaf("FmaxMuscleStrain", num(h.pe_max[i] * h.l_ofib[i] / h.l_opt[i]))
-    x.leaf("KshapeActive", num(h.c_sh[i] ** 2))
-    x.leaf("KshapePassive", num(h.c_pe[i]))
-    x.leaf("Af", num(d.c_short[i]))
-    x.leaf("Flen", num(h.c_mvl[i]))
-    x.close("Thelen2003Muscle")
+    x.leaf("default_activation", "0.01")
+    # damping: F_DE = k_DE v = F_max beta v / (v_max): beta = k_DE v_max / F_max (Eq. 8.7)
+    x.leaf("fiber_damping", num(d.k_de[i] * d.v_max[i] / h.f_max[i]))
+    # the passive element reaches F_max at a fibre strain of PE_max L_ofib / L_opt (Eq. 6.12)
+    x.leaf("passive_fiber_strain_at_one_norm_force", num(h.pe_max[i] * h.l_ofib[i] / h.l_opt[i]))
+    x.close("DeGrooteFregly2016Muscle")
 
 
 def model_xml(spec: ModelExport) -> str:
