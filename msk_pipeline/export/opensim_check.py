@@ -108,6 +108,46 @@ def _sto_table(path: Path):
     return read_sto(path).data
 
 
+def _prepared_model(model_path, out_dir: Path, iso_force_n, reserve_optimal_force_nm, locked) -> Path:
+    """The exported model with the comparison's max isometric forces, reserves and locks, as a file."""
+    osim = import_opensim()
+    model = osim.Model(str(model_path))
+    muscles = model.getMuscles()
+    for i in range(muscles.getSize()):
+        muscles.get(i).setMaxIsometricForce(float(iso_force_n[i]))
+    for c in COORDINATES:
+        act = osim.CoordinateActuator(c)
+        act.setName(reserve_name(c))
+        act.setOptimalForce(float(reserve_optimal_force_nm))
+        act.setMinControl(-np.inf)
+        act.setMaxControl(np.inf)
+        model.addForce(act)
+    cs = model.getCoordinateSet()
+    for c in locked:
+        cs.get(c).setDefaultLocked(True)
+    model.finalizeConnections()
+    path = out_dir / "comparison_model.osim"
+    model.printToXML(str(path))
+    return path
+
+
+def _analyze(name: str, model_file: Path, mot_path, out_dir: Path, analysis, t0: float, t1: float):
+    """Run an AnalyzeTool from a setup file (as the OpenSim GUI and command line do)."""
+    osim = import_opensim()
+    tool = osim.AnalyzeTool()
+    tool.setName(name)
+    tool.setModelFilename(str(model_file))
+    tool.setCoordinatesFileName(str(mot_path))
+    tool.setLowpassCutoffFrequency(-1)
+    tool.setInitialTime(t0)
+    tool.setFinalTime(t1)
+    tool.setResultsDir(str(out_dir))
+    tool.getAnalysisSet().cloneAndAppend(analysis)
+    setup = out_dir / f"{name}_setup.xml"
+    tool.printToXML(str(setup))
+    osim.AnalyzeTool(str(setup)).run()
+
+
 def static_optimisation(model_path: str | Path, mot_path: str | Path, out_dir: str | Path, *,
                         iso_force_n: np.ndarray, reserve_optimal_force_nm: float, locked=(),
                         activation_exponent: float = 3.0, joint_reaction: bool = True) -> StaticOptimisationRun:
@@ -124,33 +164,9 @@ def static_optimisation(model_path: str | Path, mot_path: str | Path, out_dir: s
     osim = import_opensim()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    model = osim.Model(str(model_path))
-    muscles = model.getMuscles()
-    for i in range(muscles.getSize()):
-        muscles.get(i).setMaxIsometricForce(float(iso_force_n[i]))
-    for c in COORDINATES:
-        act = osim.CoordinateActuator(c)
-        act.setName(reserve_name(c))
-        act.setOptimalForce(float(reserve_optimal_force_nm))
-        act.setMinControl(-np.inf)
-        act.setMaxControl(np.inf)
-        model.addForce(act)
-    cs = model.getCoordinateSet()
-    for c in locked:
-        cs.get(c).setDefaultLocked(True)
-    model.finalizeConnections()
-    model.initSystem()
+    model_file = _prepared_model(model_path, out_dir, iso_force_n, reserve_optimal_force_nm, locked)
     motion = osim.Storage(str(mot_path))
     t0, t1 = motion.getFirstTime(), motion.getLastTime()
-
-    tool = osim.AnalyzeTool(model)
-    tool.setName("so")
-    tool.setModel(model)
-    tool.setCoordinatesFileName(str(mot_path))
-    tool.setLowpassCutoffFrequency(-1)
-    tool.setInitialTime(t0)
-    tool.setFinalTime(t1)
-    tool.setResultsDir(str(out_dir))
     so = osim.StaticOptimization()
     so.setName("StaticOptimization")
     so.setUseModelForceSet(True)
@@ -160,69 +176,33 @@ def static_optimisation(model_path: str | Path, mot_path: str | Path, out_dir: s
     so.setMaxIterations(1000)
     so.setStartTime(t0)
     so.setEndTime(t1)
-    tool.getAnalysisSet().cloneAndAppend(so)
     with opensim_messages("Warn") as messages:
         start = time.perf_counter()
-        tool.run()
+        _analyze("so", model_file, mot_path, out_dir, so, t0, t1)
         seconds = time.perf_counter() - start
     force_path = out_dir / "so_StaticOptimization_force.sto"
     forces = _sto_table(force_path)
     act = _sto_table(out_dir / "so_StaticOptimization_activation.sto")
+    model = osim.Model(str(model_file))
     names = muscle_names(model)
-    failed = sum(1 for m in messages if "failed" in m.lower())
+    failed = sum(1 for m in messages if "could not find a solution" in m)
     reaction = None
     if joint_reaction:
-        reaction = _joint_reaction(model_path, mot_path, force_path, out_dir, iso_force_n,
-                                   reserve_optimal_force_nm, locked, t0, t1)
+        jr = osim.JointReaction()
+        jr.setName("JointReaction")
+        jr.setForcesFileName(str(force_path))
+        jr.setStartTime(t0)
+        jr.setEndTime(t1)
+        for setter, value in ((jr.setJointNames, JOINT), (jr.setOnBody, "child"), (jr.setInFrame, "ground")):
+            arr = osim.ArrayStr()
+            arr.append(value)
+            setter(arr)
+        _analyze("jr", model_file, mot_path, out_dir, jr, t0, t1)
+        table = _sto_table(out_dir / "jr_JointReaction_ReactionLoads.sto")
+        pre = f"{JOINT}_on_humerus_in_ground_f"
+        reaction = table[[pre + ax for ax in "xyz"]].to_numpy()
     return StaticOptimisationRun(
         time_s=forces["time"].to_numpy(), forces_n=forces[names].to_numpy(),
         reserves_nm=forces[[reserve_name(c) for c in COORDINATES]].to_numpy(),
         activation=act[names].to_numpy(), failed_frames=failed, messages=list(messages), seconds=seconds,
         reaction_n=reaction)
-
-
-def _joint_reaction(model_path, mot_path, force_path, out_dir, iso_force_n, reserve_optimal_force_nm, locked,
-                    t0, t1) -> np.ndarray:
-    osim = import_opensim()
-    model = osim.Model(str(model_path))
-    muscles = model.getMuscles()
-    for i in range(muscles.getSize()):
-        muscles.get(i).setMaxIsometricForce(float(iso_force_n[i]))
-    for c in COORDINATES:
-        act = osim.CoordinateActuator(c)
-        act.setName(reserve_name(c))
-        act.setOptimalForce(float(reserve_optimal_force_nm))
-        act.setMinControl(-np.inf)
-        act.setMaxControl(np.inf)
-        model.addForce(act)
-    for c in locked:
-        model.getCoordinateSet().get(c).setDefaultLocked(True)
-    model.finalizeConnections()
-    model.initSystem()
-    tool = osim.AnalyzeTool(model)
-    tool.setName("jr")
-    tool.setModel(model)
-    tool.setCoordinatesFileName(str(mot_path))
-    tool.setLowpassCutoffFrequency(-1)
-    tool.setInitialTime(t0)
-    tool.setFinalTime(t1)
-    tool.setResultsDir(str(out_dir))
-    jr = osim.JointReaction()
-    jr.setName("JointReaction")
-    jr.setForcesFileName(str(force_path))
-    jr.setStartTime(t0)
-    jr.setEndTime(t1)
-    names = osim.ArrayStr()
-    names.append(JOINT)
-    jr.setJointNames(names)
-    on = osim.ArrayStr()
-    on.append("child")
-    jr.setOnBody(on)
-    frame = osim.ArrayStr()
-    frame.append("ground")
-    jr.setInFrame(frame)
-    tool.getAnalysisSet().cloneAndAppend(jr)
-    tool.run()
-    table = _sto_table(out_dir / "jr_JointReaction_ReactionLoads.sto")
-    pre = f"{JOINT}_on_humerus_in_ground_f"
-    return table[[pre + ax for ax in "xyz"]].to_numpy()
