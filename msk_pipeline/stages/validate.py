@@ -344,6 +344,9 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     if user_dirs is None:
         user_dirs = [REPO / "data" / "reference" / "user", run.config_path.parent / "references"]
     references = load_references(reference_dir=reference_dir, user_dirs=user_dirs)
+    from msk_pipeline.validation.opensim_results import opensim_result_references  # a user's OpenSim .sto runs
+    if not (own := opensim_result_references(user_dirs)).empty:
+        references = pd.concat([references, own], ignore_index=True)
     metrics = validate_curves(curves, references)
     summary = summarise(metrics[metrics["role"] == "validation"])
     notes = []
