@@ -97,6 +97,7 @@ class StaticOptimisationRun:
     reserves_nm: np.ndarray        # (F, 3) per coordinate
     activation: np.ndarray         # (F, n)
     failed_frames: int
+    failed_times_s: np.ndarray      # times at which OpenSim's optimiser found no solution
     messages: list
     seconds: float
     reaction_n: np.ndarray | None = None   # (F, 3) force on the humerus, ground frame
@@ -185,7 +186,9 @@ def static_optimisation(model_path: str | Path, mot_path: str | Path, out_dir: s
     act = _sto_table(out_dir / "so_StaticOptimization_activation.sto")
     model = osim.Model(str(model_file))
     names = muscle_names(model)
-    failed = sum(1 for m in messages if "could not find a solution" in m)
+    failed_times = np.array([float(m.rsplit("=", 1)[1].strip().rstrip("."))
+                             for m in messages if "could not find a solution at time" in m])
+    failed = len(failed_times)
     reaction = None
     if joint_reaction:
         jr = osim.JointReaction()
@@ -204,5 +207,5 @@ def static_optimisation(model_path: str | Path, mot_path: str | Path, out_dir: s
     return StaticOptimisationRun(
         time_s=forces["time"].to_numpy(), forces_n=forces[names].to_numpy(),
         reserves_nm=forces[[reserve_name(c) for c in COORDINATES]].to_numpy(),
-        activation=act[names].to_numpy(), failed_frames=failed, messages=list(messages), seconds=seconds,
+        activation=act[names].to_numpy(), failed_frames=failed, failed_times_s=failed_times, messages=list(messages), seconds=seconds,
         reaction_n=reaction)

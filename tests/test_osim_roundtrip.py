@@ -1,0 +1,257 @@
+"""Round trip through OpenSim 4.6 (the ``opensim`` extra): the exported model loads without
+warnings; OpenSim's lengths, moment arms, StaticOptimization and JointReaction on the exported
+model and movement agree with the project's (docs/interpretation.md, "OpenSim round trip").
+
+Bounds: lengths 0.1 mm (straight, via point, torus), moment arms 0.5 mm (the torus one against
+the derivative of the fitted function; against the project's own moment arm within the fit error
+that osim_fit.csv reports), forces 2 % of the movement's peak force on frames where OpenSim's
+optimiser converges and the project needs no reserve.  The obstacle set is reported, not bounded
+where it wraps (OpenSim wraps one side of one object per wrap set).
+"""
+
+from __future__ import annotations
+
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+try:
+    import opensim  # noqa: F401
+except ImportError:
+    pytest.skip("needs the 'opensim' extra (pip install -e '.[opensim]'): import opensim failed",
+                allow_module_level=True)
+
+from msk_pipeline.config.load import load_run_config
+from msk_pipeline.core.dynamics import joint_reaction_force, required_moment
+from msk_pipeline.core.obstacle_set import FLAG_INACTIVE
+from msk_pipeline.core.optimisation import static_optimisation
+from msk_pipeline.export import opensim_check as oc
+from msk_pipeline.export.coordinates import COORDINATES, axis_jacobian
+from msk_pipeline.export.polyfit import exponents, term_gradients
+from msk_pipeline.io.sto import read_sto
+from msk_pipeline.pipeline import STAGE_BY_NAME, run_stage
+from msk_pipeline.stages.export_osim import export_folder
+from msk_pipeline.stages.model_build import build_model
+from msk_pipeline.stages.simulate import kinematics_of, paths_of
+
+pytestmark = pytest.mark.slow
+
+ROOT = Path(__file__).resolve().parents[1]
+SUBJECT = ROOT / "configs" / "subjects" / "thesis_deltoid.yaml"
+#: stress of the ideal actuators in the comparison: max isometric force = PCSA x SIGMA_PA
+SIGMA_PA = 5.0e6
+RESERVE_OPTIMAL_FORCE_NM = 0.01
+LENGTH_TOL_M = 0.1e-3
+ARM_TOL_M = 0.5e-3
+FORCE_TOL = 0.02
+
+
+def _config(tmp: Path, model: str) -> Path:
+    cfg = {"name": f"rt_{model}", "subject": str(SUBJECT),
+           "movement": {"kind": "abduction", "start_deg": 0, "stop_deg": 90, "step_deg": 2, "duration_s": 2.0},
+           "paths": {"model": model, "bulging": model == "torus", "bone_correction": model == "torus"},
+           "dynamics": {"enforce": "all", "cost_exponent": 3},
+           "output": {"root": str(tmp / "processed"), "reports": str(tmp / "reports")}}
+    path = tmp / f"rt_{model}.yaml"
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
+    return path
+
+
+_CACHE: dict = {}
+
+
+def exported(tmp_path_factory, model: str):
+    """Simulate and export a thesis-subject abduction with ``model`` paths; OpenSim loads it."""
+    if model not in _CACHE:
+        tmp = tmp_path_factory.mktemp(f"rt_{model}")
+        run = load_run_config(_config(tmp, model))
+        run_stage(run, STAGE_BY_NAME["simulate"])
+        run_stage(run, STAGE_BY_NAME["export-osim"])
+        out = export_folder(run)
+        name = run.config.name
+        with oc.opensim_messages("Warn") as messages:
+            osim_model, state = oc.load(out / f"{name}.osim")
+        mot = read_sto(out / f"{name}.mot")
+        q = np.radians(mot.data[list(COORDINATES)].to_numpy())
+        L, arms, t_osim = oc.lengths_and_moment_arms(osim_model, state, q)
+        project_model = build_model(run)
+        kin = kinematics_of(run)
+        t0 = time.perf_counter()
+        paths = paths_of(run, project_model, kin.rotation, with_points=False)
+        t_project = time.perf_counter() - t0
+        _CACHE[model] = dict(run=run, out=out, name=name, messages=messages, q=q, L=L, arms=arms, t_osim=t_osim,
+                             t_project=t_project, model=project_model, kin=kin, paths=paths,
+                             sim=np.load(run.folder / "simulation.npz"))
+    return _CACHE[model]
+
+
+def project_sto(e, stem: str) -> np.ndarray:
+    return read_sto(e["out"] / f"{e['name']}_{stem}.sto").data.drop(columns="time").to_numpy()
+
+
+@pytest.mark.parametrize("model", ["straight", "via_point", "torus", "obstacle_set"])
+def test_model_loads_without_warnings(tmp_path_factory, model):
+    e = exported(tmp_path_factory, model)
+    assert e["messages"] == []
+    assert e["L"].shape == e["sim"]["lengths_m"].shape
+
+
+@pytest.mark.parametrize("model", ["straight", "via_point", "torus"])
+def test_lengths_match(tmp_path_factory, model):
+    e = exported(tmp_path_factory, model)
+    diff = np.abs(e["L"] - e["sim"]["lengths_m"])
+    print(f"\n{model}: max length difference {diff.max() * 1e3:.5f} mm "
+          f"(per line {np.round(diff.max(axis=0) * 1e3, 5).tolist()})")
+    assert diff.max() <= LENGTH_TOL_M
+
+
+@pytest.mark.parametrize("model", ["straight", "via_point"])
+def test_moment_arms_match(tmp_path_factory, model):
+    e = exported(tmp_path_factory, model)
+    for k, c in enumerate(COORDINATES):
+        ours = project_sto(e, f"MuscleAnalysis_MomentArm_{c}")
+        diff = np.abs(e["arms"][..., k] - ours)
+        print(f"\n{model}: moment arm about {c}: max difference {diff.max() * 1e3:.5f} mm")
+        assert diff.max() <= ARM_TOL_M
+
+
+def _fitted_gradients(e) -> np.ndarray:
+    """dL/dq (F, n, 3) of the polynomials written into the .osim file, evaluated by the project."""
+    root = ET.parse(e["out"] / f"{e['name']}.osim").getroot()
+    coefs, orders = [], []
+    for m in root.findall(".//ForceSet/objects/DeGrooteFregly2016Muscle"):
+        f = m.find("FunctionBasedPath/length_function/MultivariatePolynomialFunction")
+        coefs.append(np.array(f.find("coefficients").text.split(), dtype=float))
+        orders.append(int(f.find("order").text))
+    exps = exponents(3, orders[0])
+    return np.einsum("fdt,nt->fnd", term_gradients(e["q"], exps), np.array(coefs))
+
+
+def test_torus_moment_arms_through_the_fitted_function(tmp_path_factory):
+    e = exported(tmp_path_factory, "torus")
+    fitted = -_fitted_gradients(e)
+    diff = np.abs(e["arms"] - fitted)
+    print(f"\ntorus: OpenSim computeMomentArm against the fitted function: {diff.max() * 1e3:.6f} mm")
+    assert diff.max() <= ARM_TOL_M
+    # against the project's own moment arm (finite differences of its torus lengths): the fit error,
+    # which osim_fit.csv reports honestly
+    import pandas as pd
+
+    fit = pd.read_csv(e["run"].folder / "osim_fit.csv")
+    reported = fit["max_moment_arm_error_mm"].to_numpy() * 1e-3
+    for k, c in enumerate(COORDINATES):
+        ours = project_sto(e, f"MuscleAnalysis_MomentArm_{c}")
+        d = np.abs(e["arms"][..., k] - ours).max(axis=0)
+        print(f"torus: moment arm about {c} against the project's: max {d.max() * 1e3:.3f} mm "
+              f"(per line {np.round(d * 1e3, 3).tolist()})")
+        assert np.all(d <= reported + 0.05e-3)
+    print(f"torus: polynomial order {int(fit['polynomial_order'].iloc[0])}, "
+          f"max length fit error {fit['max_length_error_mm'].max():.4f} mm, "
+          f"max moment-arm fit error {fit['max_moment_arm_error_mm'].max():.3f} mm")
+
+
+def test_obstacle_set_lengths_reported(tmp_path_factory):
+    """The default obstacle set is one sphere per line, wrapped the shorter way: OpenSim's WrapSphere
+    (quadrant all) finds the same geodesic, so the lengths agree where the path wraps as well as where
+    it is straight.  (Differences arise for what OpenSim cannot express: several objects on one
+    line, a fixed sense about a cylinder, the project's discrete ellipsoid geodesic.)"""
+    e = exported(tmp_path_factory, "obstacle_set")
+    flags = e["paths"].flags
+    straight = (flags & FLAG_INACTIVE) != 0
+    diff = np.abs(e["L"] - e["sim"]["lengths_m"])
+    wrapped = ~straight
+    print(f"\nobstacle set: {straight.sum()} straight and {wrapped.sum()} wrapping (frame, line) pairs; "
+          f"max difference straight {diff[straight].max(initial=0) * 1e3:.4f} mm, "
+          f"wrapping {diff[wrapped].max(initial=0) * 1e3:.3f} mm (mean {diff[wrapped].mean() * 1e3:.3f} mm)")
+    assert wrapped.sum() > 0                    # the comparison includes wrapping paths
+    assert diff.max() <= LENGTH_TOL_M
+
+
+def _matched_project_forces(e, enforce):
+    """The project's static optimisation in the configuration OpenSim's matches: ideal actuators
+    (capacity PCSA x sigma, no passive forces), cost sum (F/PCSA)^3, all three moment components
+    (``all``; OpenSim: three free coordinates) or the one about the movement axis (``movement_axis``;
+    OpenSim: the other two coordinates locked), moment arms of the exported paths (global moments
+    from OpenSim's -dL/dq by J^-T)."""
+    m, kin = e["model"], e["kin"]
+    J = axis_jacobian(e["q"])
+    arms_g = np.linalg.solve(np.swapaxes(J, 1, 2)[:, None], e["arms"][..., None])[..., 0]
+    M = required_moment(kin.rotation, kin.omega, kin.alpha, m.segment, m.gh_h, e["run"].config.dynamics.gravity_m_s2)
+    cap = np.broadcast_to(m.pcsa * SIGMA_PA, e["L"].shape)
+    t0 = time.perf_counter()
+    opt = static_optimisation(arms_g, M, cap, m.pcsa, cost_exponent=3, enforce=enforce, axis=kin.axis)
+    return opt, time.perf_counter() - t0
+
+
+_SO: dict = {}
+
+
+def opensim_so(tmp_path_factory, model, enforce):
+    if (model, enforce) not in _SO:
+        e = exported(tmp_path_factory, model)
+        # the movement is an abduction: its axis is the gh_abduction coordinate's
+        locked = () if enforce == "all" else ("gh_axial_rotation", "gh_flexion")
+        res = oc.static_optimisation(e["out"] / f"{e['name']}.osim", e["out"] / f"{e['name']}.mot",
+                                     tmp_path_factory.mktemp(f"so_{model}"), iso_force_n=e["model"].pcsa * SIGMA_PA,
+                                     reserve_optimal_force_nm=RESERVE_OPTIMAL_FORCE_NM, locked=locked)
+        _SO[(model, enforce)] = (res, *_matched_project_forces(e, enforce))
+    return _SO[(model, enforce)]
+
+
+SO_CASES = [("straight", "movement_axis"), ("via_point", "all"), ("via_point", "movement_axis"),
+            ("torus", "all"), ("torus", "movement_axis")]
+
+
+@pytest.mark.parametrize("model,enforce", SO_CASES)
+def test_static_optimisation_matches(tmp_path_factory, model, enforce):
+    e = exported(tmp_path_factory, model)
+    res, opt, t_project = opensim_so(tmp_path_factory, model, enforce)
+    assert np.allclose(res.time_s, e["kin"].time_s, atol=1e-6)
+    F, Fo = opt.active_n, res.forces_n
+    failed_frames = np.isin(np.round(res.time_s, 6), np.round(res.failed_times_s, 6))
+    assert failed_frames.sum() == res.failed_frames
+    ok = ~opt.needs_reserve & ~failed_frames
+    # first and last frame: OpenSim differentiates a spline through the .mot, whose end conditions
+    # do not give minimum jerk's zero acceleration there (0.09 N m of spurious moment at rest)
+    ok[[0, -1]] = False
+    failed = res.failed_frames
+    peak = F.max()
+    diff = np.abs(F - Fo)[ok].max(axis=0)
+    print(f"\n{model} ({enforce}): OpenSim StaticOptimization failed at {failed} of {len(F)} frames; project reserves at "
+          f"{int(opt.needs_reserve.sum())}; {int(ok.sum())} frames compared; max force difference {diff.max():.3f} N = {diff.max() / peak * 100:.2f} % of the "
+          f"peak {peak:.1f} N (per line {np.round(diff / peak * 100, 2).tolist()} %); max OpenSim activation "
+          f"{res.activation.max():.3f}; max |reserve| OpenSim {np.abs(res.reserves_nm).max():.2e} N m")
+    print(f"{model}: timing: static optimisation OpenSim {res.seconds:.3f} s, project {t_project:.4f} s "
+          f"(ratio {res.seconds / t_project:.0f} x); paths OpenSim {e['t_osim']:.4f} s, project "
+          f"{e['t_project']:.4f} s (ratio {e['t_osim'] / e['t_project']:.1f} x)")
+    assert failed <= len(F) // 10
+    assert ok.sum() >= len(F) // 2
+    assert np.all(diff <= FORCE_TOL * peak)
+    assert res.activation.max() < 1.0          # no actuator saturates: the bounds do not act
+
+
+@pytest.mark.parametrize("model,enforce", SO_CASES)
+def test_joint_reaction(tmp_path_factory, model, enforce):
+    """OpenSim's JointReaction (force on the humerus, ground frame) against the project's
+    joint_reaction_force with the same line forces.  A FunctionBasedPath applies generalised
+    forces only (no force on the bodies), so for the torus OpenSim's reaction carries no muscle
+    pull: it is compared with the project's reaction without the lines."""
+    e = exported(tmp_path_factory, model)
+    res, _, _ = opensim_so(tmp_path_factory, model, enforce)
+    m, kin = e["model"], e["kin"]
+    g = e["run"].config.dynamics.gravity_m_s2
+    forces = res.forces_n if model != "torus" else np.zeros_like(res.forces_n)
+    ours = joint_reaction_force(kin.rotation, kin.omega, kin.alpha, m.segment, m.gh_h, forces,
+                                e["paths"].action_dir, g)
+    diff = np.linalg.norm(res.reaction_n - ours, axis=1)
+    peak = np.linalg.norm(ours, axis=1).max()
+    with_lines = joint_reaction_force(kin.rotation, kin.omega, kin.alpha, m.segment, m.gh_h, res.forces_n,
+                                      e["paths"].action_dir, g)
+    print(f"\n{model} ({enforce}): joint reaction: max difference {diff.max():.3f} N ({diff.max() / peak * 100:.2f} % of "
+          f"{peak:.1f} N); project's reaction with the lines peaks at "
+          f"{np.linalg.norm(with_lines, axis=1).max():.1f} N")
+    assert diff.max() <= 0.02 * peak
