@@ -16,7 +16,7 @@ all: run
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test,dask,mujoco]"
+	$(BIN)/python -m pip install --quiet -e ".[test,dask,mujoco,opensim]"
 	touch $(STAMP)
 
 setup: $(STAMP)

@@ -255,3 +255,28 @@ def test_joint_reaction(tmp_path_factory, model, enforce):
           f"{peak:.1f} N); project's reaction with the lines peaks at "
           f"{np.linalg.norm(with_lines, axis=1).max():.1f} N")
     assert diff.max() <= 0.02 * peak
+
+
+def test_result_files_open_in_opensim(tmp_path_factory):
+    """Every exported .sto/.mot reads with OpenSim's own readers (Storage, as the plotter does, and
+    TimeSeriesTable), with its time column and the project's values."""
+    import opensim as osim
+
+    e = exported(tmp_path_factory, "via_point")
+    files = sorted(e["out"].glob("*.sto")) + sorted(e["out"].glob("*.mot"))
+    assert len(files) == 10
+    for path in files:
+        ours = read_sto(path).data
+        with oc.opensim_messages("Warn") as messages:
+            storage = osim.Storage(str(path))
+            table = osim.TimeSeriesTable(str(path))
+        assert messages == [], (path.name, messages)
+        assert storage.getSize() == len(ours) and table.getNumRows() == len(ours)
+        assert storage.getColumnLabels().get(0) == "time"
+        assert list(table.getColumnLabels()) == list(ours.columns[1:])
+        times = np.array([table.getIndependentColumn()[i] for i in range(table.getNumRows())])
+        assert np.allclose(times, ours["time"])
+        col = ours.columns[1]
+        values = table.getDependentColumn(col).to_numpy()
+        assert np.allclose(values, ours[col])
+    assert osim.Storage(str(e["out"] / f"{e['name']}.mot")).isInDegrees()
