@@ -280,3 +280,55 @@ def test_result_files_open_in_opensim(tmp_path_factory):
         values = table.getDependentColumn(col).to_numpy()
         assert np.allclose(values, ours[col])
     assert osim.Storage(str(e["out"] / f"{e['name']}.mot")).isInDegrees()
+
+
+def test_damping_maps_to_the_thesis_dashpot(tmp_path_factory):
+    """OpenSim's fibre damping force of the exported muscle is the thesis's F_DE = k_DE v (Eq. 8.7)."""
+    from msk_pipeline.core import hill
+
+    e = exported(tmp_path_factory, "straight")
+    osim_model, state = oc.load(e["out"] / f"{e['name']}.osim")
+    cs = osim_model.getCoordinateSet()
+    cs.get("gh_abduction").setValue(state, 0.5)
+    cs.get("gh_abduction").setSpeedValue(state, 1.0)
+    osim_model.realizeDynamics(state)
+    k = hill.derive(e["model"].hill).k_de
+    muscles = osim_model.getMuscles()
+    for i in range(muscles.getSize()):
+        mu = opensim.DeGrooteFregly2016Muscle.safeDownCast(muscles.get(i))
+        v = mu.getFiberVelocity(state)
+        assert abs(v) > 1e-3
+        assert mu.getPassiveFiberDampingForce(state) == pytest.approx(k[i] * v, rel=1e-9)
+
+
+@pytest.mark.parametrize("run_name", ["abduction", "flexion"])
+def test_bundled_subject_exports_load_with_meshes(tmp_path, run_name):
+    """The bundled mesh subject's runs export a model with bone meshes that OpenSim loads without
+    warnings (needs `make synth` and `msk run configs/<run>.yaml` first)."""
+    from msk_pipeline.stages.export_osim import export_run
+
+    run = load_run_config(ROOT / "configs" / f"{run_name}.yaml")
+    if not (run.folder / "simulation.npz").exists() or not (run.folder / "meshes" / "humerus.ply").exists():
+        pytest.skip(f"needs the simulated bundled subject: make synth && msk run configs/{run_name}.yaml")
+    files, fit, _, _, _ = export_run(run)
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    assert {"humerus.stl", "scapula.stl", "clavicle.stl"} <= set(files)
+    with oc.opensim_messages("Warn") as messages:
+        osim_model, state = oc.load(tmp_path / f"{run_name}.osim")
+        hum = osim_model.getBodySet().get("humerus")
+        assert hum.getPropertyByName("attached_geometry").size() == 1
+    assert messages == []
+    q = np.radians(read_sto(tmp_path / f"{run_name}.mot").data[list(COORDINATES)].to_numpy())
+    L, _, _ = oc.lengths_and_moment_arms(osim_model, state, q)
+    sim = np.load(run.folder / "simulation.npz")
+    diff = np.abs(L - sim["lengths_m"]).max(axis=0)
+    reported = fit["max_length_error_movement_mm"].to_numpy() * 1e-3
+    print(f"\n{run_name}: torus polynomial order {int(fit['polynomial_order'].iloc[0])}, "
+          f"max length difference {diff.max() * 1e3:.4f} mm (line {fit['line_id'].iloc[int(np.argmax(diff))]}); "
+          f"{int((diff > LENGTH_TOL_M).sum())} line(s) above {LENGTH_TOL_M * 1e3:g} mm")
+    # OpenSim evaluates the exported function as the project does: its difference from the project's
+    # lengths is the fit error osim_fit.csv reports (the bundled subject's AC3 in abduction turns its
+    # moment arm by 57 mm within 3 deg near 82 deg, which order 22 follows to 0.15 mm only)
+    assert np.all(diff <= reported + 1e-6)
+    assert np.median(diff) <= LENGTH_TOL_M

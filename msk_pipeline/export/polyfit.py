@@ -80,20 +80,28 @@ class PolynomialFit:
 
 
 def fit_lengths(x: np.ndarray, lengths: np.ndarray, gradients: np.ndarray | None, order: int, *,
-                gradient_weight: float = 1.0) -> PolynomialFit:
+                gradient_weight: float = 1.0, main: int | None = None, off_order: int | None = None) -> PolynomialFit:
     """Least-squares polynomials of ``order`` through ``lengths`` (S, n) at ``x`` (S, d).
 
     ``gradients`` (S, n, d) are dL/dq at the samples (m/rad), fitted with ``gradient_weight``
     (1 rad counts as 1 m); pass None to fit the lengths only.  The columns are scaled to unit
     norm before the solve (conditioning), which does not change the least-squares solution.
+
+    With ``main`` and ``off_order``, only the terms whose powers of the coordinates other than
+    ``main`` sum to at most ``off_order`` are fitted (the others get coefficient 0): high powers
+    of a coordinate sampled over a few degrees only would take huge coefficients that blow up
+    between and beyond the samples.
     """
     x = np.asarray(x, dtype=float)
     L = np.asarray(lengths, dtype=float)
     exps = exponents(x.shape[1], order)
-    A = terms(x, exps)                                               # (S, T)
+    keep = np.ones(len(exps), dtype=bool)
+    if main is not None and off_order is not None:
+        keep = np.delete(exps, main, axis=1).sum(axis=1) <= off_order
+    A = terms(x, exps[keep])                                         # (S, T kept)
     rows, rhs = [A], [L]
     if gradients is not None:
-        G = term_gradients(x, exps)                                  # (S, d, T)
+        G = term_gradients(x, exps[keep])                            # (S, d, T kept)
         g = np.asarray(gradients, dtype=float)
         for k in range(x.shape[1]):
             rows.append(gradient_weight * G[:, k, :])
@@ -102,11 +110,12 @@ def fit_lengths(x: np.ndarray, lengths: np.ndarray, gradients: np.ndarray | None
     b = np.vstack(rhs)
     scale = np.linalg.norm(M, axis=0)
     scale[scale == 0] = 1.0
-    coef, *_ = np.linalg.lstsq(M / scale, b, rcond=None)
-    coef = (coef / scale[:, None]).T                                 # (n, T)
-    fit_err = A @ coef.T - L
+    sol, *_ = np.linalg.lstsq(M / scale, b, rcond=None)
+    coef = np.zeros((L.shape[1], len(exps)))
+    coef[:, keep] = (sol / scale[:, None]).T                         # (n, T)
+    fit_err = A @ coef[:, keep].T - L
     if gradients is not None:
-        gerr = np.abs(np.einsum("sdt,nt->snd", term_gradients(x, exps), coef) - gradients).max(axis=(0, 2))
+        gerr = np.abs(np.einsum("sdt,nt->snd", G, coef[:, keep]) - gradients).max(axis=(0, 2))
     else:
         gerr = np.full(L.shape[1], np.nan)
     return PolynomialFit(order=order, exponents=exps, coefficients=coef,

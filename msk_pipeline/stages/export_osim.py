@@ -41,12 +41,14 @@ from msk_pipeline.io.sto import format_sto
 
 STAGE = "export-osim"
 #: margin of the exported coordinate range (and of the torus fit) around the movement, deg
-MARGIN_DEG = 5.0
-#: samples of the torus fit: along the movement every FIT_STEP_DEG, and +-MARGIN_DEG off it along each coordinate
+MARGIN_DEG = 2.0
+#: samples of the torus fit: along the movement every FIT_STEP_DEG, each with a 3 x 3 x 3 box of +-MARGIN_DEG
 FIT_STEP_DEG = 1.0
+#: largest sum of the powers of the coordinates other than the movement's main one (see polyfit.fit_lengths)
+OFF_ORDER = 2
 #: polynomial orders tried for the torus function, lowest first; the first whose largest length error
 #: over the samples is below FIT_TARGET_M is used, else the most accurate
-FIT_ORDERS = (10, 14, 18)
+FIT_ORDERS = (18, 22)
 FIT_TARGET_M = 0.05e-3
 #: weight of the gradient rows (1 rad counts as GRADIENT_WEIGHT m)
 GRADIENT_WEIGHT = 0.1
@@ -75,7 +77,7 @@ def coordinate_gradients(lengths, q: np.ndarray, h: float = FD_STEP_RAD) -> np.n
 
 def fit_samples(q_move: np.ndarray, margin_rad: float, step_rad: float) -> np.ndarray:
     """Fit samples (S, 3): the movement resampled every ``step_rad`` (extended by ``margin_rad`` at both
-    ends), each point with its six neighbours at +-``margin_rad`` along each coordinate."""
+    ends), each point with the 26 neighbours of a 3 x 3 x 3 box of +-``margin_rad``."""
     span = np.linalg.norm(np.diff(q_move, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(span)])
     n = max(int(np.ceil(s[-1] / step_rad)) + 1, 2)
@@ -89,7 +91,7 @@ def fit_samples(q_move: np.ndarray, margin_rad: float, step_rad: float) -> np.nd
         pre = line[0] - d0 * step_rad * np.arange(ext, 0, -1)[:, None]
         post = line[-1] + d1 * step_rad * np.arange(1, ext + 1)[:, None]
         line = np.vstack([pre, line, post])
-    stencil = np.vstack([np.zeros(3), np.eye(3), -np.eye(3)])
+    stencil = np.stack(np.meshgrid(*([np.array([-1.0, 0.0, 1.0])] * 3), indexing="ij"), -1).reshape(-1, 3)
     return (line[:, None, :] + margin_rad * stencil[None]).reshape(-1, 3)
 
 
@@ -99,9 +101,10 @@ def fit_torus(lengths, q_move: np.ndarray, *, margin_deg: float = MARGIN_DEG, or
     x = fit_samples(q_move, np.radians(margin_deg), np.radians(FIT_STEP_DEG))
     L = lengths(x)
     G = coordinate_gradients(lengths, x)
+    main = int(np.argmax(np.ptp(q_move, axis=0)))
     best = None
     for order in orders:
-        fit = fit_lengths(x, L, G, order, gradient_weight=GRADIENT_WEIGHT)
+        fit = fit_lengths(x, L, G, order, gradient_weight=GRADIENT_WEIGHT, main=main, off_order=OFF_ORDER)
         if best is None or fit.max_length_m.max() < best.max_length_m.max():
             best = fit
         if fit.max_length_m.max() <= target_m:
@@ -188,6 +191,7 @@ def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, 
         for i, lid in enumerate(model.line_ids):
             fit_rows.append({"line_id": lid, "part": model.line_parts[i], "path_model": path_model,
                              "polynomial_order": fit.order, "n_terms": fit.exponents.shape[0],
+                             "n_fitted_terms": int(np.count_nonzero(fit.coefficients[i])),
                              "rms_length_error_mm": fit.rms_length_m[i] * 1e3,
                              "max_length_error_mm": fit.max_length_m[i] * 1e3,
                              "max_length_error_movement_mm": float(np.abs(on_move[:, i]).max()) * 1e3,
@@ -199,7 +203,7 @@ def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, 
             wraps = osim.wrap_objects(obstacles)
         for i, lid in enumerate(model.line_ids):
             fit_rows.append({"line_id": lid, "part": model.line_parts[i], "path_model": path_model,
-                             "polynomial_order": 0, "n_terms": 0, "rms_length_error_mm": 0.0,
+                             "polynomial_order": 0, "n_terms": 0, "n_fitted_terms": 0, "rms_length_error_mm": 0.0,
                              "max_length_error_mm": 0.0, "max_length_error_movement_mm": 0.0,
                              "max_moment_arm_error_mm": 0.0})
 
@@ -265,7 +269,8 @@ def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, 
 def stage_config_hash(run: Run) -> str:
     c = run.config
     return config_hash({"movement": c.movement.model_dump(), "paths": c.paths.model_dump(),
-                        "dynamics": c.dynamics.model_dump(), "margin_deg": MARGIN_DEG, "orders": list(FIT_ORDERS)})
+                        "dynamics": c.dynamics.model_dump(), "margin_deg": MARGIN_DEG, "orders": list(FIT_ORDERS),
+                        "off_order": OFF_ORDER})
 
 
 def run_export_osim(run: Run) -> tuple[list, Diagnostics]:
