@@ -332,3 +332,22 @@ def test_bundled_subject_exports_load_with_meshes(tmp_path, run_name):
     # moment arm by 57 mm within 3 deg near 82 deg, which order 22 follows to 0.15 mm only)
     assert np.all(diff <= reported + 1e-6)
     assert np.median(diff) <= LENGTH_TOL_M
+
+
+def test_torus_function_holds_inside_the_exported_range(tmp_path_factory):
+    """Off the movement, anywhere in the exported coordinate range (the movement +- 2 deg in every
+    coordinate), OpenSim's torus lengths stay within the fit error of the project's: the fit keeps
+    only low powers of the off-movement coordinates, which a full basis would blow up between the
+    samples (by kilometres: tested while building it)."""
+    from msk_pipeline.export.coordinates import humerus_rotation
+    from msk_pipeline.stages.export_osim import MARGIN_DEG
+
+    e = exported(tmp_path_factory, "torus")
+    rng = np.random.default_rng(7)
+    q = e["q"][rng.integers(0, len(e["q"]), 200)] + rng.uniform(-1, 1, (200, 3)) * np.radians(MARGIN_DEG)
+    osim_model, state = oc.load(e["out"] / f"{e['name']}.osim")
+    L, _, _ = oc.lengths_and_moment_arms(osim_model, state, q)
+    ours = paths_of(e["run"], e["model"], humerus_rotation(q), with_points=False).lengths
+    diff = np.abs(L - ours)
+    print(f"\ntorus inside the exported range: max length difference {diff.max() * 1e3:.4f} mm")
+    assert diff.max() <= LENGTH_TOL_M
