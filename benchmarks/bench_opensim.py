@@ -39,6 +39,9 @@ def main() -> int:
     except ImportError:
         print("bench_opensim: skipped, OpenSim is not installed (pip install -e '.[opensim]')")
         return 0
+    import opensim as osim
+
+    osim.Logger.setLevelString("Error")        # the benchmark prints BENCH lines only
     from msk_pipeline.config.load import load_run_config
     from msk_pipeline.core.dynamics import required_moment
     from msk_pipeline.core.optimisation import static_optimisation

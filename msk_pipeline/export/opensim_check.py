@@ -24,6 +24,7 @@ def import_opensim():
         import opensim  # noqa: F401
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError("OpenSim is not installed: pip install -e '.[opensim]'") from exc
+    opensim.Logger.removeFileSink()       # no opensim.log in the working directory
     return opensim
 
 
