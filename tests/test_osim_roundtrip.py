@@ -351,3 +351,29 @@ def test_torus_function_holds_inside_the_exported_range(tmp_path_factory):
     diff = np.abs(L - ours)
     print(f"\ntorus inside the exported range: max length difference {diff.max() * 1e3:.4f} mm")
     assert diff.max() <= LENGTH_TOL_M
+
+
+@pytest.mark.parametrize("model", ["straight", "via_point", "torus"])
+def test_moment_arm_about_the_movement_axis_is_the_projects(tmp_path_factory, model):
+    """OpenSim's computeMomentArm about gh_abduction (the movement's own coordinate) against the
+    project's moment_arms.csv columns (positive = elevating): the finite-difference one, and for
+    straight and via-point paths the line-of-action one."""
+    import pandas as pd
+
+    from msk_pipeline.stages.moment_arms import moment_arm_table
+
+    e = exported(tmp_path_factory, model)
+    table = moment_arm_table(e["run"], e["model"])
+    n = e["model"].n_lines
+    fd = table["moment_arm_fd_mm"].to_numpy().reshape(-1, n) * 1e-3
+    geom = table["moment_arm_geom_mm"].to_numpy().reshape(-1, n) * 1e-3
+    osim_arm = e["arms"][..., 0]
+    d_fd = np.abs(osim_arm - fd).max(axis=0)
+    print(f"\n{model}: moment arm about the movement axis: OpenSim - project (fd) max {d_fd.max() * 1e3:.4f} mm, "
+          f"- project (line of action) max {np.abs(osim_arm - geom).max() * 1e3:.4f} mm")
+    if model == "torus":
+        fit = pd.read_csv(e["run"].folder / "osim_fit.csv")
+        assert np.all(d_fd <= fit["max_moment_arm_error_mm"].to_numpy() * 1e-3 + 0.05e-3)
+    else:
+        assert d_fd.max() <= ARM_TOL_M
+        assert np.abs(osim_arm - geom).max() <= ARM_TOL_M
