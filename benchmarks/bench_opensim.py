@@ -50,8 +50,8 @@ def main() -> int:
     from msk_pipeline.io.sto import read_sto
     from msk_pipeline.pipeline import STAGE_BY_NAME, run_stage
     from msk_pipeline.stages.export_osim import export_folder
-    from msk_pipeline.stages.model_build import build_model
-    from msk_pipeline.stages.simulate import kinematics_of, paths_of
+    from msk_pipeline.model.simulation import kinematics_of, paths_of
+    from msk_pipeline.stages.inputs import model_of
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -65,7 +65,7 @@ def main() -> int:
         run_stage(run, STAGE_BY_NAME["simulate"])
         run_stage(run, STAGE_BY_NAME["export-osim"])
         out = export_folder(run)
-        model = build_model(run)
+        model = model_of(run)
         kin = kinematics_of(run)
         osim_model, state = oc.load(out / "bench.osim")
         q = np.radians(read_sto(out / "bench.mot").data[list(COORDINATES)].to_numpy())

@@ -56,10 +56,41 @@ def _versions() -> str:
     return ", ".join([f"msk-pipeline {__version__}", f"python {platform.python_version()}", *found])
 
 
-def _file_logging(folder: Path) -> logging.Handler:
-    """Append this run's messages, command line and versions to ``<run folder>/msk.log``."""
+class _RunLogHandler(logging.FileHandler):
+    """``msk.log``: a write that fails (disk full) stops the file log, without a traceback per message.
+
+    The console still shows every message; the error that follows names the file that could
+    not be written.
+    """
+
+    broken = False
+
+    def emit(self, record):
+        if not self.broken:
+            super().emit(record)
+
+    def handleError(self, record):  # noqa: N802 (logging's name)
+        self.broken = True
+
+    def close(self):
+        try:
+            super().close()
+        except OSError:      # the last flush on a full disk
+            self.broken = True
+
+
+def _file_logging(folder: Path) -> logging.Handler | None:
+    """Append this run's messages, command line and versions to ``<run folder>/msk.log``.
+
+    None (no file log) when the run folder is on read-only media.
+    """
+    from msk_pipeline.io.lock import is_read_only
+
+    if is_read_only(folder):
+        log.debug("%s is read-only: no msk.log", folder)
+        return None
     folder.mkdir(parents=True, exist_ok=True)
-    handler = logging.FileHandler(folder / "msk.log", encoding="utf-8")
+    handler = _RunLogHandler(folder / "msk.log", encoding="utf-8")
     handler.setLevel(logging.DEBUG)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
     logging.getLogger("msk").addHandler(handler)
@@ -69,8 +100,9 @@ def _file_logging(folder: Path) -> logging.Handler:
     return handler
 
 
-def _log_to_file_only(handler: logging.Handler, level: int, message: str) -> None:
-    handler.handle(logging.LogRecord("msk", level, __file__, 0, message, None, None))
+def _log_to_file_only(handler: logging.Handler | None, level: int, message: str) -> None:
+    if handler is not None:
+        handler.handle(logging.LogRecord("msk", level, __file__, 0, message, None, None))
 
 
 def _report_diagnostics(ctx: Context, stage: str, diag) -> None:
@@ -81,6 +113,27 @@ def _report_diagnostics(ctx: Context, stage: str, diag) -> None:
     if ctx.strict:
         raise DegenerateError(f"{stage}: {len(diag.items)} degenerate case(s) and --strict is set; "
                               f"first: {diag.items[0]['message']}")
+
+
+def _report_notes(run, stage: str) -> None:
+    """Informational warnings: properties of the data read from a stage's artefacts.
+
+    Unlike diagnostics they are not degenerate numerics, so ``--strict`` ignores them.  The
+    simulate stage's are the torus-plane crossings of crossings.csv, one line per movement, and the
+    force jumps and large reserves of plausibility.csv.
+    """
+    if stage != "simulate" or not (run.folder / "crossings.csv").is_file():
+        return
+    from msk_pipeline.core.crossings import crossing_warnings
+    from msk_pipeline.core.plausibility import plausibility_warnings
+    from msk_pipeline.io.manifest import RunFolder
+
+    folder = RunFolder(run.folder)
+    notes = crossing_warnings(folder.read_csv("crossings.csv", expect_stage="simulate"))
+    if (run.folder / "plausibility.csv").is_file():
+        notes += plausibility_warnings(folder.read_csv("plausibility.csv", expect_stage="simulate"))
+    for line in notes:
+        log.warning("warning: %s: %s", stage, line)
 
 
 def _report_recorded(ctx: Context, run, stage) -> None:
@@ -100,10 +153,12 @@ def _report_recorded(ctx: Context, run, stage) -> None:
 
 def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = True, **kwargs) -> None:
     from msk_pipeline.config.load import load_run_config
-    from msk_pipeline.io.lock import folder_lock
+    from msk_pipeline.io.lock import check_wait, claim_run_folder, folder_lock
 
     t0 = time.perf_counter()
+    check_wait(ctx.wait)
     run = load_run_config(config)
+    claim_run_folder(run.folder)
     try:
         handler = _file_logging(run.folder)
     except OSError as exc:
@@ -118,6 +173,7 @@ def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = Tr
                     continue
                 if not force and is_fresh(run, stage):
                     log.info("%s: up to date", name)
+                    _report_notes(run, name)
                     _report_recorded(ctx, run, stage)
                     continue
                 log.debug("%s: running", name)
@@ -125,6 +181,7 @@ def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = Tr
                 log.info("%s: wrote %d artefact(s) in %.2f s to %s", name, len(written), seconds, run.folder)
                 for path in written:
                     log.debug("  %s", path)
+                _report_notes(run, name)
                 _report_diagnostics(ctx, name, diag)
         log.debug("done in %.2f s", time.perf_counter() - t0)
     except MskError as exc:
@@ -134,8 +191,9 @@ def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = Tr
         _log_to_file_only(handler, logging.ERROR, f"internal error: {exc.__class__.__name__}: {exc}")
         raise
     finally:
-        logging.getLogger("msk").removeHandler(handler)
-        handler.close()
+        if handler is not None:
+            logging.getLogger("msk").removeHandler(handler)
+            handler.close()
 
 
 def _guard(ctx: Context, fn, *args, **kwargs) -> None:
@@ -198,7 +256,9 @@ for _stage in STAGES:
 @cli.command("sensitivity")
 @click.argument("config", type=click.Path())
 @click.option("--jobs", type=int, default=None, help="Local worker processes (default: all cores).")
-@click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:8786.")
+@click.option("--scheduler", default=None,
+              help="Dask scheduler address, e.g. tcp://HOST:8786 (default: $MSK_DASK_SCHEDULER; a config "
+                   "may not name one).")
 @click.option("--no-resume", is_flag=True, help="Ignore partial results of an earlier run.")
 @click.pass_obj
 def sensitivity_command(ctx: Context, config, jobs, scheduler, no_resume):

@@ -1,8 +1,8 @@
-"""Vendor the small reference tables into data/reference/ from ../shared/reference/.
+"""Vendor the small reference tables into msk_pipeline/resources/reference/ from ../shared/reference/.
 
 Run from the repository root::
 
-    .venv/bin/python scripts/vendor_references.py [--shared ../shared] [--out data/reference]
+    .venv/bin/python scripts/vendor_references.py [--shared ../shared] [--out msk_pipeline/resources/reference]
 
 What it writes (all deterministic; rerunning gives the same bytes):
 
@@ -35,8 +35,7 @@ sys.path.insert(0, str(REPO))
 
 from msk_pipeline.io.atomic import atomic_write_text, write_csv  # noqa: E402
 from msk_pipeline.validation import emg as E  # noqa: E402
-from msk_pipeline.validation.references import (CORRIDOR_COLUMNS, ackland_corridors,  # noqa: E402
-                                                validate_corridors)
+from msk_pipeline.validation.references import CORRIDOR_COLUMNS, ackland_corridors, validate_corridors  # noqa: E402
 
 OPENSIM_FILES = ("MoBL_ARMS_41.csv", "Wu_shoulder_via_points.csv", "TSM_Seth2019_subject.csv", "DAS4_v4.csv",
                  "corridors.csv", "muscle_parameters.csv")
@@ -117,7 +116,7 @@ def rmr_force_corridor(table: pd.DataFrame, tsm_params: pd.DataFrame) -> pd.Data
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--shared", type=Path, default=REPO.parent / "shared")
-    ap.add_argument("--out", type=Path, default=REPO / "data" / "reference")
+    ap.add_argument("--out", type=Path, default=REPO / "msk_pipeline" / "resources" / "reference")
     args = ap.parse_args(argv)
     ref = args.shared / "reference"
     if not ref.is_dir():

@@ -29,7 +29,7 @@ import pytest
 
 from msk_pipeline.core.kinematics import movement_kinematics
 from msk_pipeline.core.paths import compute_paths, rest_lengths
-from msk_pipeline.core.torus import FLAG_INSIDE
+from msk_pipeline.core.flags import PathFlag
 from tests.conftest import CONFIGS, ROOT, shared_or_skip
 
 MOVEMENTS = {"abduction": ("abduction", None, 90.0), "flexion": ("flexion", None, 90.0),
@@ -125,8 +125,10 @@ def bp3d_model(tmp_path_factory):
     from msk_pipeline.config import load_run_config
     from msk_pipeline.io.manifest import RunFolder
     from msk_pipeline.io.meshes import load_mesh, mesh_bytes
-    from msk_pipeline.stages.attachments import mesh_name, run_attachments
-    from msk_pipeline.stages.model_build import build_model
+    from msk_pipeline.mesh.jobs import mesh_name
+    from msk_pipeline.stages.attachments import run_attachments
+    from msk_pipeline.model.build import build_model
+    from msk_pipeline.stages.inputs import read_front_end
     from msk_pipeline.stages.tori import run_tori
 
     run = load_run_config(CONFIGS / "bodyparts3d_abduction.yaml")
@@ -138,7 +140,7 @@ def bp3d_model(tmp_path_factory):
         folder.write_bytes(mesh_name(name), mesh_bytes(load_mesh(run.subject_file(rel))), stage="clean-mesh")
     run_attachments(run)
     run_tori(run)
-    return build_model(run)
+    return build_model(run, read_front_end(run.folder))
 
 
 @pytest.fixture(params=["thesis", "literal", "bundled", "bodyparts3d"])
@@ -208,13 +210,13 @@ def test_no_origin_inside_its_sphere(thesis_model, movement):
     """The smooth rule never puts an origin inside its wrapping sphere; the rest radius does."""
     kin = _kin(movement)
     smooth = compute_paths(thesis_model, kin.rotation, path_model="torus", with_points=False)
-    assert not (smooth.flags & FLAG_INSIDE).any()
+    assert not (smooth.flags & PathFlag.INSIDE_SPHERE).any()
 
 
 def test_rest_radius_puts_origins_inside(thesis_model):
     rest = compute_paths(thesis_model, _kin("abduction").rotation, path_model="torus", with_points=False,
                          torus_radius="rest")
-    assert (rest.flags & FLAG_INSIDE).any()
+    assert (rest.flags & PathFlag.INSIDE_SPHERE).any()
 
 
 def test_rest_lengths_are_those_of_step_two(thesis_model):

@@ -27,7 +27,7 @@ except ImportError:
 
 from msk_pipeline.config.load import load_run_config
 from msk_pipeline.core.dynamics import joint_reaction_force, required_moment
-from msk_pipeline.core.obstacle_set import FLAG_INACTIVE
+from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.optimisation import static_optimisation
 from msk_pipeline.export import opensim_check as oc
 from msk_pipeline.export.coordinates import COORDINATES, axis_jacobian
@@ -35,8 +35,8 @@ from msk_pipeline.export.polyfit import exponents, term_gradients
 from msk_pipeline.io.sto import read_sto
 from msk_pipeline.pipeline import STAGE_BY_NAME, run_stage
 from msk_pipeline.stages.export_osim import export_folder
-from msk_pipeline.stages.model_build import build_model
-from msk_pipeline.stages.simulate import kinematics_of, paths_of
+from msk_pipeline.model.simulation import kinematics_of, paths_of
+from msk_pipeline.stages.inputs import model_of
 
 pytestmark = pytest.mark.slow
 
@@ -78,7 +78,7 @@ def exported(tmp_path_factory, model: str):
         mot = read_sto(out / f"{name}.mot")
         q = np.radians(mot.data[list(COORDINATES)].to_numpy())
         L, arms, t_osim = oc.lengths_and_moment_arms(osim_model, state, q)
-        project_model = build_model(run)
+        project_model = model_of(run)
         kin = kinematics_of(run)
         t0 = time.perf_counter()
         paths = paths_of(run, project_model, kin.rotation, with_points=False)
@@ -161,7 +161,7 @@ def test_obstacle_set_lengths_reported(tmp_path_factory):
     line, a fixed sense about a cylinder, the project's discrete ellipsoid geodesic.)"""
     e = exported(tmp_path_factory, "obstacle_set")
     flags = e["paths"].flags
-    straight = (flags & FLAG_INACTIVE) != 0
+    straight = (flags & int(PathFlag.LIFT_OFF)) != 0
     diff = np.abs(e["L"] - e["sim"]["lengths_m"])
     wrapped = ~straight
     print(f"\nobstacle set: {straight.sum()} straight and {wrapped.sum()} wrapping (frame, line) pairs; "
@@ -360,7 +360,7 @@ def test_moment_arm_about_the_movement_axis_is_the_projects(tmp_path_factory, mo
     straight and via-point paths the line-of-action one."""
     import pandas as pd
 
-    from msk_pipeline.stages.moment_arms import moment_arm_table
+    from msk_pipeline.model.moment_arms import moment_arm_table
 
     e = exported(tmp_path_factory, model)
     table = moment_arm_table(e["run"], e["model"])

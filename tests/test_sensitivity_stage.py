@@ -8,7 +8,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from msk_pipeline.config.run import RunConfig
 from msk_pipeline.config.sensitivity import SensitivityConfig
 from msk_pipeline.errors import ConfigError
 from msk_pipeline.stages.sensitivity import run_sensitivity
@@ -24,7 +23,7 @@ def counting(run):
 
 
 def test_real_simulation_baseline_matches_a_direct_simulation(tmp_path):
-    from msk_pipeline.stages.simulate import simulate_in_memory
+    from msk_pipeline import simulate as simulate_in_memory
 
     run = make_run(tmp_path, step_deg=10.0)
     cfg = SensitivityConfig.model_validate({**ONLY_OAT, "oat": {"draws": 2, "parameters": [
@@ -77,8 +76,6 @@ def test_bad_target_is_a_config_error_naming_the_field(tmp_path):
 
 
 def test_yaml_section_drives_the_stage(tmp_path):
-    if "sensitivity" not in RunConfig.model_fields:
-        pytest.skip("RunConfig has no 'sensitivity' field")
     run = make_run(tmp_path, sensitivity="""\
         movements: [flexion]
         summary: mean

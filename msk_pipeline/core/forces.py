@@ -28,7 +28,7 @@ from msk_pipeline.core import hill as hill_model
 from msk_pipeline.core.dynamics import joint_reaction_force, required_moment
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.core.optimisation import OptimisationResult, static_optimisation
-from msk_pipeline.errors import MskError
+from msk_pipeline.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -98,6 +98,26 @@ def line_velocities(time_s, lengths_m) -> np.ndarray:
     return np.gradient(L, t, axis=0, edge_order=2 if t.shape[0] >= 3 else 1)
 
 
+def chain_rule_velocities(angles_deg, lengths_m, elevation_rate_rad_s) -> np.ndarray:
+    """``dL/dt = dL/dtheta * dtheta/dt`` (F, n) for a movement sampled in its elevation angle.
+
+    ``dL/dtheta`` by second-order differences on the angle grid, the rate from the
+    kinematics: exact zeros where the movement starts and stops at rest (minimum jerk),
+    where differences in time would leave one-sided errors.
+
+    >>> import numpy as np
+    >>> a = np.linspace(0.0, 90.0, 7); L = (0.2 + 0.01 * np.radians(a))[:, None]
+    >>> chain_rule_velocities(a, L, np.full(7, 2.0)).ravel().round(12).tolist()
+    [0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02]
+    """
+    th = np.radians(np.asarray(angles_deg, dtype=float))
+    L = np.asarray(lengths_m, dtype=float)
+    if th.size < 2:
+        return np.zeros_like(L)
+    d_l = np.gradient(L, th, axis=0, edge_order=2 if th.size >= 3 else 1)
+    return d_l * np.asarray(elevation_rate_rad_s, dtype=float)[:, None]
+
+
 def derived_parameters(model: ShoulderModel) -> pd.DataFrame:
     """Derived Hill parameters per part (Table 8.7): ``C_short, C_leng, v_max, k_DE``.
 
@@ -127,20 +147,20 @@ def derived_parameters(model: ShoulderModel) -> pd.DataFrame:
 def _check(time_s, rotation, omega, alpha, lengths, arms, n):
     t = np.asarray(time_s, dtype=float)
     if t.ndim != 1 or t.size == 0:
-        raise MskError(f"expected a non-empty 1-D time grid, got shape {t.shape}", field="time_s")
+        raise InputError(f"expected a non-empty 1-D time grid, got shape {t.shape}", field="time_s")
     F = t.size
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
-        raise MskError("the time grid must be finite and strictly increasing", field="time_s")
+        raise InputError("the time grid must be finite and strictly increasing", field="time_s")
     L = np.asarray(lengths, dtype=float)
     a = np.asarray(arms, dtype=float)
     for name, got, shape in (("lengths_m", L.shape, (F, n)), ("moment_arms", a.shape, (F, n, 3)),
                              ("rotation", np.shape(rotation), (F, 3, 3)),
                              ("omega", np.shape(omega), (F, 3)), ("alpha", np.shape(alpha), (F, 3))):
         if got != shape:
-            raise MskError(f"expected shape {shape}, got {got}", field=name)
+            raise InputError(f"expected shape {shape}, got {got}", field=name)
     if not np.all(np.isfinite(L)) or np.any(L <= 0):
         bad = np.argwhere(~np.isfinite(L) | (L <= 0))[0].tolist()
-        raise MskError(f"line lengths must be positive and finite; bad (frame, line) {bad}",
+        raise InputError(f"line lengths must be positive and finite; bad (frame, line) {bad}",
                        field="lengths_m")
     return t, L, a
 
@@ -148,7 +168,7 @@ def _check(time_s, rotation, omega, alpha, lengths, arms, n):
 def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_m, arms, *,
                   gravity_m_s2=9.81, cost_exponent=3.0, enforce="all", axis=None,
                   reserve_weight=1.0e6, reserve_tol_nm=1.0e-3,
-                  include_passive=True, action_dir=None) -> ForceResult:
+                  include_passive=True, action_dir=None, velocities_m_s=None) -> ForceResult:
     """Hill forces, required moment and optimal active forces for a movement.
 
     Parameters
@@ -165,6 +185,7 @@ def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_
         equilibrium is carried by the contractile forces alone).
     action_dir : (F, n, 3) direction of each line's force on the humerus (global); when given,
         the joint reaction force is computed (:func:`.dynamics.joint_reaction_force`).
+    velocities_m_s : (F, n) line velocities; default :func:`line_velocities` on the time grid.
 
     A line only pulls: the damping force (negative while the line shortens, Eq. 6.13) is
     bounded below by ``-F_PE``, so the passive branch (PE and DE in parallel) never pushes
@@ -172,7 +193,7 @@ def muscle_forces(model: ShoulderModel, time_s, rotation, omega, alpha, lengths_
     """
     n = model.n_lines
     t, L, a = _check(time_s, rotation, omega, alpha, lengths_m, arms, n)
-    v = line_velocities(t, L)
+    v = line_velocities(t, L) if velocities_m_s is None else np.asarray(velocities_m_s, dtype=float)
     hf = hill_model.hill_forces(L, v, model.hill)
     if include_passive:
         passive, damping = hf.passive_n, np.maximum(hf.damping_n, -hf.passive_n)

@@ -44,10 +44,33 @@ UNIT_TO_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 MESH_TYPES = ("stl", "obj", "ply")
 
 
+def check_stl_size(path: Path, label: str) -> None:
+    """Refuse a binary STL shorter than its header says (a truncated download or copy).
+
+    A binary STL is an 80-byte header, a triangle count and 50 bytes per
+    triangle; a binary file of another size (not text, not starting with
+    ``solid``) is a cut binary STL.
+    """
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        head = fh.read(1024)
+    n = int.from_bytes(head[80:84], "little") if len(head) >= 84 else -1
+    text = not any(b < 9 or 13 < b < 32 for b in head)     # not binary: left to the STL reader
+    if n >= 0 and size == 84 + 50 * n or text or head.lstrip().lower().startswith(b"solid"):
+        return
+    expected = f"the header announces {n} triangles ({84 + 50 * n} bytes)" if n >= 0 else \
+        "a binary STL has at least 84 bytes"
+    raise MeshError(f"is not a complete STL file: {expected}, the file has {size} bytes (truncated?)",
+                    file=label, field="mesh")
+
+
 def _raw_arrays(source, file_type: str, label: str) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and faces as stored, without any processing by trimesh."""
     try:
         loaded = trimesh.load(source, file_type=file_type, process=False, force=None)
+    except ImportError:   # trimesh reaches for a text-encoding detector on bytes that are not UTF-8
+        raise MeshError(f"cannot read {file_type.upper()} file (it is not UTF-8 text: a binary or damaged "
+                        "file?)", file=label, field="mesh") from None
     except Exception as exc:  # trimesh raises many types for unreadable files
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise MeshError(f"cannot read {file_type.upper()} file ({reason[:200]})",
@@ -140,6 +163,8 @@ def load_mesh(path: str | Path, *, unit: str = "mm", name: str | None = None,
                         file=label, field="mesh")
     if path.stat().st_size == 0:
         raise MeshError("file is empty (0 bytes)", file=label, field="mesh")
+    if file_type == "stl":
+        check_stl_size(path, label)
     vertices, faces = _raw_arrays(str(path), file_type, label)
     validate_arrays(vertices, faces, label=label)
     vertices = vertices * UNIT_TO_MM[unit]

@@ -25,46 +25,16 @@ from pathlib import Path
 
 import pandas as pd
 
+from msk_pipeline.errors import MeshError
 from msk_pipeline.io.atomic import sha256_file
 from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.io.meshes import load_mesh, mesh_bytes
+from msk_pipeline.mesh.jobs import check_raw_mesh, job_field, mesh_jobs, mesh_name
 from msk_pipeline.mesh.metrics import METRIC_KEYS
 from msk_pipeline.mesh.repair import clean_mesh
 
 STAGE = "clean-mesh"
 REPORT = "mesh_report.csv"
-BONES = ("humerus", "scapula", "clavicle")
-
-
-def mesh_name(name: str) -> str:
-    """Run-folder name of a cleaned mesh."""
-    return f"meshes/{name}.ply"
-
-
-def footprint_mesh(part: str, end: str) -> str:
-    """Name of the footprint mesh of one end ('origin' or 'insertion') of a part."""
-    return f"{part}_{end}_footprint"
-
-
-def mesh_jobs(meshes) -> list[dict]:
-    """What to clean: ``[{name, file, kind, closed, edge_mm}]`` for a ``MeshSubjectConfig``.
-
-    ``kind`` is bone, muscle or footprint; footprints are open surfaces.
-    """
-    opts = meshes.clean
-    jobs = [{"name": b, "file": getattr(meshes, b), "kind": "bone", "closed": True,
-             "edge_mm": opts.bone_edge_mm} for b in BONES]
-    for pid, spec in meshes.parts.items():
-        jobs.append({"name": pid, "file": spec.mesh, "kind": "muscle", "closed": True,
-                     "edge_mm": opts.muscle_edge_mm})
-        for end in ("origin", "insertion"):
-            footprint = getattr(spec, end).footprint
-            if footprint:
-                jobs.append({"name": footprint_mesh(pid, end), "file": footprint, "kind": "footprint",
-                             "closed": False, "edge_mm": opts.footprint_edge_mm})
-    return jobs
-
-
 def _row(job: dict, state: str, metrics: dict, **extra) -> dict:
     row = {"mesh": job["name"], "kind": job["kind"], "state": state}
     row.update({k: metrics[k] for k in METRIC_KEYS})
@@ -81,14 +51,22 @@ def run_clean_mesh(run) -> list[Path]:
         return []
     folder = RunFolder(run.folder)
     cfg = config_hash({"unit": meshes.unit, "clean": meshes.clean.model_dump(mode="json")})
-    cleaned, rows, inputs = [], [], {}
+    cleaned, rows, inputs, solids = [], [], {}, {}
     for job in mesh_jobs(meshes):
         path = run.subject_file(job["file"])
         raw = load_mesh(path, unit=meshes.unit, name=job["name"])
         digest = sha256_file(path)
+        if job["closed"]:
+            if digest in solids:
+                raise MeshError(f"has the same content as {solids[digest]['file']} (the "
+                                f"{solids[digest]['name']}); each bone and muscle needs its own mesh",
+                                file=str(path), field=job_field(job))
+            solids[digest] = job
         inputs[job["file"]] = digest
+        check_raw_mesh(raw, job, meshes.unit, str(path))
         mesh, log = clean_mesh(raw, target_edge_mm=job["edge_mm"], closed=job["closed"],
-                               options=meshes.clean.for_mesh(job["name"]), name=job["name"], file=str(path), seed=run.config.seed)
+                               options=meshes.clean.for_mesh(job["name"]), name=job["name"], file=str(path),
+                               seed=run.config.seed, edge_field=f"clean.{job['kind']}_edge_mm")
         rows.append(_row(job, "raw", log["before"]))
         rows.append(_row(job, "clean", log["after"], volume_change=log["volume_change"],
                          hausdorff_mm=log["hausdorff_mm"]))

@@ -63,7 +63,7 @@ def export_folder(run: Run) -> Path:
 
 
 def _lengths_fn(run, model, path_model):
-    from msk_pipeline.stages.simulate import paths_of
+    from msk_pipeline.model.simulation import paths_of
 
     def lengths(q):
         return paths_of(run, model, humerus_rotation(q), path_model=path_model, with_points=False).lengths
@@ -157,15 +157,16 @@ def _per_coordinate(moment_nm: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, dict, Diagnostics]:
     """Everything ``export-osim`` writes, in memory: (files, fit table, file table, inputs, diagnostics)."""
-    from msk_pipeline.stages.model_build import build_model
-    from msk_pipeline.stages.simulate import input_hashes, kinematics_of, obstacles_of
+    from msk_pipeline.model.simulation import kinematics_of, obstacles_of
+    from msk_pipeline.stages.inputs import model_of
+    from msk_pipeline.stages.simulate import input_hashes
 
     folder = RunFolder(run.folder)
     sim = folder.read_npz("simulation.npz", expect_stage="simulate")
     folder.read_bytes("moments.csv", expect_stage="simulate")
     inputs = {**input_hashes(run), "simulation.npz": folder.hash_of("simulation.npz"),
               "moments.csv": folder.hash_of("moments.csv")}
-    model = build_model(run)
+    model = model_of(run)
     kin = kinematics_of(run)
     cfg = run.config
     path_model = cfg.paths.model

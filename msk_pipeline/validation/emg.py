@@ -12,8 +12,10 @@ below the 500 Hz Nyquist frequency of a 1000 Hz recording, so 450 Hz is used);
 see docs/notes/validation.md.  Time is mapped to humerothoracic (HT) elevation
 with the synchronous motion capture; envelopes of the raising phase are
 averaged in elevation bins.  The comparison with the model (Figs. 9.9-9.11)
-uses normalised curves over 0-90 deg: Pearson correlation over angle and the
-agreement of the on/off pattern.
+uses normalised curves over 0-90 deg: Pearson correlation over angle, the
+agreement of the on/off pattern, the MSE skill score against model-free
+baselines (a sin theta ramp, the required movement-axis moment) and the order
+of the three parts per angle bin (docs/interpretation.md, "EMG skill").
 
 Muscles map to the model's parts: anterior deltoid (AD) -> clavicular (CL),
 middle (MD) -> acromial (AC), posterior (PD) -> scapular (SC).
@@ -21,6 +23,7 @@ middle (MD) -> acromial (AC), posterior (PD) -> scapular (SC).
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -384,3 +387,263 @@ def compare_emg(emg_curves: pd.DataFrame, model_curves: pd.DataFrame, *, movemen
     if not out.empty:
         out["onset_difference_deg"] = out["onset_force_deg"] - out["onset_emg_deg"]
     return out
+
+
+# --- skill against baselines, order of the parts (docs/interpretation.md, "EMG skill") -------------
+
+PARTS = ("AC", "CL", "SC")
+
+
+def axis_moment_curve(angles_deg, required_moment_nm, axis) -> pd.DataFrame:
+    """The required moment's component about the movement axis: columns ``angle_deg, moment_nm``."""
+    m = np.asarray(required_moment_nm, float) @ np.asarray(axis, float)
+    return pd.DataFrame({"angle_deg": np.asarray(angles_deg, float), "moment_nm": m})
+
+
+def baseline_curves(angles_deg, moment: pd.DataFrame | None = None) -> dict[str, np.ndarray]:
+    """Baseline curves at ``angles_deg``, normalised like the model's curves (to their maximum over the
+    movement, then sampled): ``sin`` (sin theta, whose maximum over 0-90 deg is 1) and, given ``moment``
+    (:func:`axis_moment_curve`), ``moment`` (the movement-axis moment / its maximum).
+
+    >>> baseline_curves([30.0, 87.5])["sin"].round(6).tolist()
+    [0.5, 0.999048]
+    """
+    x = np.asarray(angles_deg, float)
+    out = {"sin": np.sin(np.radians(x))}
+    if moment is not None and len(moment):
+        m = moment.sort_values("angle_deg")
+        out["moment"] = np.interp(x, m["angle_deg"], normalise_to_max(m["moment_nm"].to_numpy(float)))
+    return out
+
+
+def mse_skill(model, reference, baseline) -> float:
+    """MSE skill score ``1 - MSE(model, reference) / MSE(baseline, reference)`` over the finite points.
+
+    1: the model matches the reference; 0: no better than the baseline; < 0: worse
+    (Murphy 1988).  NaN when the baseline matches the reference exactly or no point is finite.
+
+    >>> mse_skill([1.0, 2.0], [1.0, 2.0], [0.0, 0.0]), mse_skill([0.0, 0.0], [1.0, 2.0], [0.0, 0.0])
+    (1.0, 0.0)
+    """
+    m, r, b = (np.asarray(v, float) for v in (model, reference, baseline))
+    ok = np.isfinite(m) & np.isfinite(r) & np.isfinite(b)
+    den = float(np.mean((b[ok] - r[ok]) ** 2)) if ok.any() else 0.0
+    if den <= 0:
+        return float("nan")
+    return 1.0 - float(np.mean((m[ok] - r[ok]) ** 2)) / den
+
+
+def _at_bins(model_curves: pd.DataFrame, part: str, x: np.ndarray) -> np.ndarray:
+    m = model_curves[(model_curves["part"] == part) & (model_curves["line_id"] == "")].sort_values("angle_deg")
+    if m.empty:
+        return np.full(len(x), np.nan)
+    inside = (x >= m["angle_deg"].min()) & (x <= m["angle_deg"].max())
+    return np.where(inside, np.interp(x, m["angle_deg"], m["force_norm"].to_numpy(float)), np.nan)
+
+
+def skill_against_baselines(emg_curves: pd.DataFrame, model_curves: pd.DataFrame, *, movement: str,
+                            moment: pd.DataFrame | None = None, on_threshold: float = 0.2) -> pd.DataFrame:
+    """Per part: Pearson r and MSE of the normalised part force, of each baseline, and the skill.
+
+    All curves are normalised to their maximum over the range and taken at the EMG bin centres.
+    Columns: movement, part, n_bins, pearson_r_force, mse_force, onset_force_deg, onset_emg_deg and,
+    per baseline b (``sin``, ``moment``): pearson_r_<b>, mse_<b>, skill_vs_<b>.
+    """
+    rows = []
+    for part in PARTS:
+        e = emg_curves[emg_curves["part"] == part].sort_values("angle_deg")
+        if e.empty:
+            continue
+        x, y = e["angle_deg"].to_numpy(float), e["emg_norm"].to_numpy(float)
+        f = _at_bins(model_curves, part, x)
+        row = {"movement": movement, "part": part, "n_bins": int(np.isfinite(f).sum()),
+               "pearson_r_force": _pearson(f, y), "mse_force": float(np.nanmean((f - y) ** 2)),
+               "onset_force_deg": _onset(x, f, on_threshold), "onset_emg_deg": _onset(x, y, on_threshold)}
+        for name, b in baseline_curves(x, moment).items():
+            row[f"pearson_r_{name}"] = _pearson(b, y)
+            row[f"mse_{name}"] = float(np.nanmean((b - y) ** 2))
+            row[f"skill_vs_{name}"] = mse_skill(f, y, b)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def order_agreement(emg_curves: pd.DataFrame, model_curves: pd.DataFrame, *, movement: str) -> dict:
+    """Order of the three parts' normalised curves per EMG bin, model against EMG.
+
+    Per bin where all six values are finite: Kendall's tau-b of the model's three values against
+    the EMG's (middle, anterior, posterior deltoid for AC, CL, SC).  Returns ``movement, n_bins,
+    fraction_same_order`` (bins with tau = 1: the same strict order) and ``mean_kendall_tau``.
+    """
+    from scipy.stats import kendalltau
+
+    e = emg_curves[emg_curves["part"].isin(PARTS)].pivot_table(index="angle_deg", columns="part",
+                                                               values="emg_norm")
+    e = e.reindex(columns=list(PARTS))
+    x = e.index.to_numpy(float)
+    m = np.column_stack([_at_bins(model_curves, p, x) for p in PARTS])
+    taus = []
+    for k in range(len(x)):
+        a, b = m[k], e.to_numpy(float)[k]
+        if not (np.isfinite(a).all() and np.isfinite(b).all()):
+            continue
+        t = kendalltau(a, b).statistic if np.ptp(a) > 0 and np.ptp(b) > 0 else np.nan
+        taus.append(t)
+    tau = np.asarray(taus, float)
+    ok = np.isfinite(tau)
+    return {"movement": movement, "n_bins": len(tau),
+            "fraction_same_order": float(np.mean(np.isclose(tau, 1.0))) if len(tau) else float("nan"),
+            "mean_kendall_tau": float(tau[ok].mean()) if ok.any() else float("nan")}
+
+
+def force_curves_of(forces: pd.DataFrame, *, movement: str) -> pd.DataFrame:
+    """:func:`model_part_curves` of a table without activations (``movement, angle_deg, line_id,
+    part, force_n``): the activation curves are NaN."""
+    sim = forces.assign(activation=np.nan) if "activation" not in forces else forces
+    return model_part_curves(sim, movement=movement)
+
+
+# --- the validate stage's EMG block ----------------------------------------------------------------
+
+@dataclass
+class EmgComparison:
+    """The EMG comparison of a run: per movement the mean EMG and the model's part curves, the
+    :func:`compare_emg` table and the onsets of the unloaded trials (None when not given)."""
+    curves: dict[str, pd.DataFrame] = field(default_factory=dict)
+    model: dict[str, pd.DataFrame] = field(default_factory=dict)
+    table: pd.DataFrame | None = None
+    onsets: pd.DataFrame | None = None
+
+
+def onset_summary(onsets: pd.DataFrame) -> pd.DataFrame:
+    """Onset relative to movement onset (mean, min, max over the unloaded trials) per movement and
+    muscle, with Wickham 2010's middle-deltoid onset beside abduction."""
+    o = onsets[np.isclose(onsets["load_kg"], 0.0)]
+    out = o.groupby(["movement", "muscle", "part"], sort=True)["onset_minus_movement_onset_s"].agg(
+        ["mean", "min", "max"]).reset_index()
+    out["wickham2010_md_abduction_s"] = np.where((out["muscle"] == "MD") & (out["movement"] == "abduction"),
+                                                 WICKHAM_2010_MD_ONSET_S, np.nan)
+    return out
+
+
+def compare_run(table: pd.DataFrame, simulation: pd.DataFrame, onsets: pd.DataFrame | None = None) -> EmgComparison:
+    """Every movement of ``simulation`` (simulation.csv) against the EMG ``table``
+    (``seth2019_emg_by_elevation.csv``), and the :func:`onset_summary` of ``onsets``."""
+    out = EmgComparison(onsets=None if onsets is None else onset_summary(onsets))
+    rows = []
+    for mov in sorted(simulation["movement"].unique()):
+        out.curves[mov] = mean_emg_curves(table, movement=mov)
+        out.model[mov] = model_part_curves(simulation, movement=mov)
+        rows.append(compare_emg(out.curves[mov], out.model[mov], movement=mov))
+    out.table = pd.concat(rows, ignore_index=True) if rows else None
+    return out
+
+
+def _r_verdict(value: float) -> str:
+    return "agrees" if value >= 0.7 else "partly" if value >= 0.3 else "disagrees"
+
+
+CITE = "Seth et al. 2019, CC BY 4.0"
+BASELINE_NAMES = {"sin": "sin(theta)", "moment": "required movement-axis moment"}
+SKILL_NOTE = ("MSE skill score 1 - MSE(model, EMG) / MSE({}, EMG) of the normalised part force at the EMG bins "
+              "(> 0: better than the baseline; docs/interpretation.md, 'EMG skill'); peak_angle_* = onset "
+              f"angles (model, EMG); {CITE}")
+ORDER_NOTE = ("order of the normalised part forces AC, CL, SC against the normalised EMG of the middle, "
+              "anterior, posterior deltoid per 5-deg bin: {}; " + CITE)
+
+
+def _pearson_rows(cmp: pd.DataFrame, own: str) -> list[dict]:
+    """Pearson r of the run's part force and activation, with the onsets, per part."""
+    rows = []
+    for r in cmp[cmp["line_id"].isna() | (cmp["line_id"] == "")].itertuples() if "line_id" in cmp else []:
+        for quantity, value in (("emg_pearson_r_force", r.pearson_r_force),
+                                ("emg_pearson_r_activation", r.pearson_r_activation)):
+            rows.append({"source": "seth2019_emg", "role": "validation", "movement": r.movement, "part": r.part,
+                         "line_id": "", "quantity": quantity, "units": "-", "model_value": value,
+                         "n_points": r.n_bins, "fraction_inside": r.onoff_agreement,
+                         "peak_angle_model_deg": r.onset_force_deg, "peak_angle_ref_deg": r.onset_emg_deg,
+                         "verdict": _r_verdict(value), "path_model": own,
+                         "caveat": "Pearson r of the normalised part force (or activation) and the normalised "
+                                   "EMG envelope over elevation; fraction_inside = on/off agreement; peak_angle_* "
+                                   f"= onset angles (model, EMG); {CITE}"})
+    return rows
+
+
+def _skill_rows(skill: pd.DataFrame, *, movement: str, path_model: str, own: str) -> list[dict]:
+    """Skill scores of one path model against each baseline (and its Pearson r when not the run's own)."""
+    rows = []
+    for s in skill.to_dict("records"):
+        base = {"source": "seth2019_emg", "role": "validation", "movement": movement, "part": s["part"],
+                "line_id": "", "units": "-", "n_points": s["n_bins"], "path_model": path_model,
+                "peak_angle_model_deg": s["onset_force_deg"], "peak_angle_ref_deg": s["onset_emg_deg"]}
+        for b, name in BASELINE_NAMES.items():
+            if f"skill_vs_{b}" in s:
+                value = s[f"skill_vs_{b}"]
+                rows.append({**base, "quantity": f"emg_skill_vs_{b}", "model_value": value,
+                             "verdict": "n/a" if not np.isfinite(value) else
+                             "agrees" if value > 0 else "disagrees", "caveat": SKILL_NOTE.format(name)})
+        if path_model != own:
+            rows.append({**base, "quantity": "emg_pearson_r_force", "model_value": s["pearson_r_force"],
+                         "verdict": _r_verdict(s["pearson_r_force"]),
+                         "caveat": f"Pearson r of the normalised part force and the normalised EMG; {CITE}"})
+    return rows
+
+
+def _order_rows(order: dict, *, movement: str, path_model: str) -> list[dict]:
+    rows = []
+    for quantity, value, good, fair, what in (
+            ("emg_order_agreement", order["fraction_same_order"], 0.8, 0.4, "share of bins with the same strict order"),
+            ("emg_order_kendall_tau", order["mean_kendall_tau"], 0.6, 0.2, "mean Kendall tau-b over the bins")):
+        rows.append({"source": "seth2019_emg", "role": "validation", "movement": movement, "part": "",
+                     "line_id": "", "quantity": quantity, "units": "-", "model_value": value,
+                     "n_points": order["n_bins"], "path_model": path_model,
+                     "verdict": "n/a" if not np.isfinite(value) else "agrees" if value >= good else
+                     "partly" if value >= fair else "disagrees", "caveat": ORDER_NOTE.format(what)})
+    return rows
+
+
+def _baseline_rows(skill: pd.DataFrame, *, movement: str) -> list[dict]:
+    """The baselines' own Pearson r: the same for every path model (read from the run's own skill table)."""
+    rows = []
+    for s in skill.to_dict("records"):
+        for b, name in BASELINE_NAMES.items():
+            if f"pearson_r_{b}" in s:
+                rows.append({"source": "seth2019_emg", "role": "validation", "movement": movement, "part": s["part"],
+                             "line_id": "", "quantity": f"emg_pearson_r_{b}", "units": "-",
+                             "model_value": s[f"pearson_r_{b}"], "n_points": s["n_bins"], "path_model": "",
+                             "peak_angle_ref_deg": s["onset_emg_deg"], "verdict": _r_verdict(s[f"pearson_r_{b}"]),
+                             "caveat": f"Pearson r of the baseline ({name}, normalised) and the normalised EMG: "
+                                       f"what r gives a curve with no muscle model in it; {CITE}"})
+    return rows
+
+
+def emg_rows(cmp: pd.DataFrame, *, own: str = "", emg_curves: dict | None = None,
+             simulation: pd.DataFrame | None = None, others: pd.DataFrame | None = None,
+             moment: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Rows of validation.csv from the EMG comparison (Section 9.5), each with its ``path_model``.
+
+    Always: Pearson r of the run's (path model ``own``) part force and activation, with the onsets,
+    per part.  Given ``emg_curves`` (movement -> :func:`mean_emg_curves`) and ``simulation``
+    (simulation.csv), also, for the run's path model and for each path model in ``others`` (long
+    table of their forces, ``quantity`` ``force``): the MSE skill score of the normalised part force
+    against a sin(theta) ramp (``emg_skill_vs_sin``) and, given ``moment``
+    (:func:`axis_moment_curve` of the run), against the movement-axis component of the required
+    moment (``emg_skill_vs_moment``), the Pearson r of the other path models, and the order of the
+    three parts per angle bin against the EMG's (``emg_order_agreement``, ``emg_order_kendall_tau``);
+    and the baselines' own Pearson r (``emg_pearson_r_sin``, ``emg_pearson_r_moment``, path_model '').
+    """
+    rows = _pearson_rows(cmp, own)
+    if not emg_curves or simulation is None:
+        return pd.DataFrame(rows)
+    forces = {own: simulation}
+    if others is not None and len(others):
+        f = others[others["quantity"] == "force"]
+        forces.update({pm: g.rename(columns={"value": "force_n"}) for pm, g in f.groupby("path_model", sort=True)})
+    for mov in sorted(set(simulation["movement"]) & set(emg_curves)):
+        skills = {}
+        for pm, table in forces.items():
+            curves = force_curves_of(table, movement=mov)
+            skills[pm] = skill_against_baselines(emg_curves[mov], curves, movement=mov, moment=moment)
+            rows += _skill_rows(skills[pm], movement=mov, path_model=pm, own=own)
+            rows += _order_rows(order_agreement(emg_curves[mov], curves, movement=mov), movement=mov, path_model=pm)
+        rows += _baseline_rows(skills[own], movement=mov)
+    return pd.DataFrame(rows)

@@ -12,6 +12,7 @@ and superior as the plot axes.
 from __future__ import annotations
 
 import io
+from typing import Any
 
 import matplotlib
 
@@ -20,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-STYLE = {
+STYLE: dict[Any, Any] = {   # rc keys (matplotlib types them as literals)
     "svg.hashsalt": "msk-pipeline", "svg.fonttype": "path", "font.size": 8, "axes.titlesize": 9,
     "axes.labelsize": 8, "legend.fontsize": 6.5, "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.2,
     "figure.dpi": 100, "savefig.dpi": 110, "axes.spines.top": False, "axes.spines.right": False,
@@ -50,7 +51,7 @@ def figure_bytes(fig, formats=("png", "svg")) -> dict[str, bytes]:
 
 def _legend(ax, **kw):
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(**kw)
+        ax.legend(**{"fontsize": STYLE["legend.fontsize"], **kw})
 
 
 def _tight(fig):
@@ -80,15 +81,55 @@ def _empty(ax, text: str):
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=7, color="0.4", wrap=True)
 
 
+#: style of the marker at a line's torus-plane crossing (docs/interpretation.md, "Torus-plane crossings")
+CROSSING_STYLE = {"marker": "D", "ms": 4.5, "mfc": "white", "mew": 1.3, "ls": "none", "zorder": 5}
+CROSSING_GID = "crossing"
+
+
+def _mark_crossings(ax, curve: pd.DataFrame, line_id: str, angles, colour) -> None:
+    """A marker on a line's curve (columns angle_deg, value) at each of its crossing angles [deg].
+
+    Each marker's gid is ``crossing:<line_id>:<angle>``, so tests and :func:`crossing_markers` can
+    find it without looking at pixels; the first one of an axes carries the legend label.
+    """
+    a, v = curve["angle_deg"].to_numpy(float), curve["value"].to_numpy(float)
+    for angle in angles or ():
+        if not (a.size and a.min() - 1e-9 <= angle <= a.max() + 1e-9):
+            continue
+        first = not any(str(x.get_gid() or "").startswith(CROSSING_GID) for x in ax.get_lines())
+        ax.plot([angle], [np.interp(angle, a, v)], color=colour, gid=f"{CROSSING_GID}:{line_id}:{angle:.3f}",
+                label="torus-plane crossing" if first else None, **CROSSING_STYLE)
+
+
+def crossing_markers(fig) -> list[str]:
+    """``<line_id>:<angle>`` of every crossing marker drawn on a figure (see :func:`_mark_crossings`)."""
+    return [str(x.get_gid()).split(":", 1)[1] for ax in fig.axes for x in ax.get_lines()
+            if str(x.get_gid() or "").startswith(CROSSING_GID + ":")]
+
+
+def _bands(ax, refs: pd.DataFrame, part: str, sources, max_angle: float, first_colour: int = 0) -> None:
+    """Reference corridors of ``part`` (one colour per source, min-max filled, mean dashed)."""
+    for k, src in enumerate(sources or [], start=first_colour):
+        r = refs[(refs["source"] == src) & (refs["part"] == part)].sort_values("angle_deg")
+        r = r[r["angle_deg"] <= max_angle + 1e-9]
+        if r.empty:
+            continue
+        col = REF_COLOURS[k % len(REF_COLOURS)]
+        ax.fill_between(r["angle_deg"], r["min"], r["max"], color=col, alpha=0.25, lw=0, label=f"{src} (min-max)")
+        ax.plot(r["angle_deg"], r["mean"], color=col, ls="--", lw=0.8)
+
+
 def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movement: str, quantity: str,
                         title: str, sources: list[str] | None = None, model_aggregate: str | None = None,
-                        point_sources: list[str] | None = None, parts: list[str] | None = None):
+                        point_sources: list[str] | None = None, parts: list[str] | None = None,
+                        crossings: dict[str, list[float]] | None = None):
     """Model lines of each part over reference bands (one panel per part).
 
     ``curves``: long table (``metrics.model_curves``); ``references``: corridor rows.  Bands
     are drawn for ``sources`` (each one colour, min-max filled, mean dashed); references with
     few angles (``point_sources``) as mean +/- half-band error bars.  ``model_aggregate``
-    ('part_sum', ...) adds the aggregated part curve as a thick line.
+    ('part_sum', ...) adds the aggregated part curve as a thick line.  ``crossings``
+    (line_id -> angles [deg]) puts a marker on each line's curve at its torus-plane crossings.
     """
     from msk_pipeline.validation.metrics import aggregate_curves
 
@@ -96,16 +137,9 @@ def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movem
     parts = parts or _parts(sel) or list(PART_ORDER)
     fig, axes = _figure(len(parts))
     refs = references[(references["movement"] == movement) & (references["quantity"] == quantity)]
-    for ax, part in zip(axes[0], parts):
+    for ax, part in zip(axes[0], parts, strict=True):
         ax.set_title(f"{part}: {PART_NAMES.get(part, part)}")
-        for k, src in enumerate(sources or []):
-            r = refs[(refs["source"] == src) & (refs["part"] == part)].sort_values("angle_deg")
-            r = r[r["angle_deg"] <= (sel["angle_deg"].max() if len(sel) else 90) + 1e-9]
-            if r.empty:
-                continue
-            col = REF_COLOURS[k % len(REF_COLOURS)]
-            ax.fill_between(r["angle_deg"], r["min"], r["max"], color=col, alpha=0.25, lw=0, label=f"{src} (min-max)")
-            ax.plot(r["angle_deg"], r["mean"], color=col, ls="--", lw=0.8)
+        _bands(ax, refs, part, sources, sel["angle_deg"].max() if len(sel) else 90)
         for k, src in enumerate(point_sources or []):
             r = refs[(refs["source"] == src) & (refs["part"] == part)].sort_values("angle_deg")
             r = r[r["angle_deg"] <= (sel["angle_deg"].max() if len(sel) else 90) + 1e-9]
@@ -115,9 +149,10 @@ def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movem
                         ms=3, capsize=2, color=REF_COLOURS[(k + 3) % len(REF_COLOURS)], label=f"{src} (mean, band)")
         p = sel[sel["part"] == part]
         lines = sorted(p["line_id"].unique())
-        for lid, col in zip(lines, _line_colours(len(lines), part)):
+        for lid, col in zip(lines, _line_colours(len(lines), part), strict=True):
             c = p[p["line_id"] == lid].sort_values("angle_deg")
             ax.plot(c["angle_deg"], c["value"], color=col, lw=1.0, label=lid)
+            _mark_crossings(ax, c, lid, (crossings or {}).get(lid), col)
         if model_aggregate and len(p):
             a = aggregate_curves(p, model_aggregate).sort_values("angle_deg")
             ax.plot(a["angle_deg"], a["value"], color="k", lw=2.0, label=f"{part} {model_aggregate.replace('_', ' ')}")
@@ -131,25 +166,34 @@ def curves_in_corridors(curves: pd.DataFrame, references: pd.DataFrame, *, movem
     return fig
 
 
-def lines_per_part(curves: pd.DataFrame, *, movement: str, quantity: str, title: str):
-    """Every line of every part (Figs. 8.11-8.13, 8.15-8.17)."""
+def lines_per_part(curves: pd.DataFrame, *, movement: str, quantity: str, title: str,
+                   crossings: dict[str, list[float]] | None = None):
+    """Every line of every part (Figs. 8.11-8.13, 8.15-8.17), crossings marked as in :func:`curves_in_corridors`."""
     return curves_in_corridors(curves, curves.iloc[0:0].assign(source=[], min=[], max=[], mean=[]),
-                               movement=movement, quantity=quantity, title=title)
+                               movement=movement, quantity=quantity, title=title, crossings=crossings)
 
 
-def versus_path_models(curves: pd.DataFrame, others: pd.DataFrame, *, movement: str, quantity: str, title: str):
+def versus_path_models(curves: pd.DataFrame, others: pd.DataFrame, *, movement: str, quantity: str, title: str,
+                       crossings: dict[str, list[float]] | None = None, references: pd.DataFrame | None = None,
+                       sources: list[str] | None = None):
     """Torus-model lines (blue) against the grey corridor of other path models on the same subject.
 
     ``others``: long table with a ``path_model`` column (``movement, angle_deg, line_id, part,
     quantity, value``); the corridor spans all lines of the part in all other path models
-    (Figs. 9.12 and 9.13: via-point and obstacle-set models as grey corridors).
+    (Figs. 9.12 and 9.13: via-point and obstacle-set models as grey corridors).  ``crossings``
+    marks the torus-plane crossings on the blue lines; ``references`` and ``sources`` add
+    reference corridors as in :func:`curves_in_corridors`.
     """
     sel = curves[(curves["movement"] == movement) & (curves["quantity"] == quantity)]
     oth = others[(others["movement"] == movement) & (others["quantity"] == quantity)] if len(others) else others
     parts = _parts(sel) or list(PART_ORDER)
     fig, axes = _figure(len(parts))
-    for ax, part in zip(axes[0], parts):
+    refs = None if references is None else references[(references["movement"] == movement)
+                                                      & (references["quantity"] == quantity)]
+    for ax, part in zip(axes[0], parts, strict=True):
         ax.set_title(f"{part}: {PART_NAMES.get(part, part)}")
+        if refs is not None:
+            _bands(ax, refs, part, sources, sel["angle_deg"].max() if len(sel) else 90, first_colour=1)
         if len(oth):
             o = oth[oth["part"] == part]
             for k, (pm, g) in enumerate(o.groupby("path_model", sort=True)):
@@ -160,6 +204,7 @@ def versus_path_models(curves: pd.DataFrame, others: pd.DataFrame, *, movement: 
         for j, lid in enumerate(sorted(p["line_id"].unique())):
             c = p[p["line_id"] == lid].sort_values("angle_deg")
             ax.plot(c["angle_deg"], c["value"], color=MODEL_COLOUR, lw=1.0, label="torus-obstacle" if j == 0 else None)
+            _mark_crossings(ax, c, lid, (crossings or {}).get(lid), MODEL_COLOUR)
         if p.empty:
             _empty(ax, f"no model {quantity}")
         ax.set_xlabel(f"{movement} angle [deg]")
@@ -179,7 +224,7 @@ def emg_versus_force(emg_curves: dict[str, pd.DataFrame], model_curves: dict[str
     """
     movements = ["abduction", "flexion"]
     fig, axes = _figure(2, width=8.0)
-    for ax, mov in zip(axes[0], movements):
+    for ax, mov in zip(axes[0], movements, strict=True):
         ax.set_title(f"{part} in {mov}")
         e = emg_curves.get(mov)
         m = model_curves.get(mov)
@@ -231,8 +276,8 @@ def _to_plot(p):
 
 
 def _draw_model(ax, points, tori_g, parts, meshes=None, humerus_axis=None):
-    for name, (verts, faces) in (meshes or {}).items():
-        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    for verts, faces in (meshes or {}).values():
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # type: ignore[import-untyped]
         faces = np.asarray(faces)
         step = max(1, len(faces) // 2500)
         tri = _to_plot(np.asarray(verts)[faces[::step]]) * 1000
@@ -321,7 +366,7 @@ def torus_cross_section(torus_h_mm, radius_mm, parts, line_ids, *, ellipse=None,
     fig, axes = _figure(1, width=5.0, height=5.0)
     ax = axes[0, 0]
     t = np.asarray(torus_h_mm, float)
-    for i, (part, lid) in enumerate(zip(parts, line_ids)):
+    for i, (part, lid) in enumerate(zip(parts, line_ids, strict=True)):
         col = PART_COLOURS.get(part, MODEL_COLOUR)
         ax.scatter(t[i, 0], t[i, 1], color=col, marker="x", s=20)
         ax.add_patch(matplotlib.patches.Circle((t[i, 0], t[i, 1]), radius_mm[i], fill=False, color=col, lw=0.5,
@@ -351,7 +396,7 @@ def attachments_view(origins_g_mm, insertions_h_mm, parts, line_ids, *, title: s
     """Attachment clusters: origins (global frame, top view) and insertions (humerus frame, lateral view)."""
     fig, axes = _figure(2, width=8.0, height=4.0)
     o, ins = np.asarray(origins_g_mm, float), np.asarray(insertions_h_mm, float)
-    for i, (part, lid) in enumerate(zip(parts, line_ids)):
+    for i, (part, lid) in enumerate(zip(parts, line_ids, strict=True)):
         col = PART_COLOURS.get(part, MODEL_COLOUR)
         axes[0, 0].scatter(o[i, 0], -o[i, 2], color=col, s=12)
         axes[0, 0].annotate(lid, (o[i, 0], -o[i, 2]), fontsize=6, xytext=(2, 2), textcoords="offset points")

@@ -25,11 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-#: Flags of degenerate geometry (bit mask), kept per line and frame.
-FLAG_INSIDE = 1      # the attachment lies inside the wrapping sphere: tangent undefined
-FLAG_ON_AXIS = 2     # the attachment lies on the torus axis: wrapping plane undefined
-
+from msk_pipeline.core.flags import PathFlag
 
 
 @dataclass(frozen=True)
@@ -44,7 +42,7 @@ class WrapSide:
     arc_sweep: np.ndarray  # S, signed angle swept from Q to C [rad]
     sphere_center: np.ndarray  # S + (3,), O_s in the torus frame
     e1: np.ndarray         # S + (3,), circle-plane axis (towards C from O_s)
-    flags: np.ndarray      # S, int
+    flags: np.ndarray      # S, int (PathFlag.INSIDE_SPHERE, PathFlag.ON_AXIS)
 
     @property
     def length(self) -> np.ndarray:
@@ -60,7 +58,7 @@ class WrapSide:
                 + r * (np.cos(ang)[..., None] * self.e1[..., None, :] + np.sin(ang)[..., None] * e2))
 
 
-def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
+def wrap_side(p_t: ArrayLike, radius: ArrayLike) -> WrapSide:
     """Wrap from attachment ``p_t`` (S + (3,), torus frame) to the torus centre.
 
     >>> import numpy as np
@@ -123,12 +121,12 @@ def wrap_side(p_t: np.ndarray, radius: np.ndarray) -> WrapSide:
         # the straight segment to C, whose direction back to P is P's own
         norm = np.linalg.norm(p_t, axis=-1, keepdims=True)
         direction = np.where(flat[..., None], p_t / np.where(norm > 0, norm, 1.0), direction)
-    flags = inside.astype(np.int64) * FLAG_INSIDE + on_axis.astype(np.int64) * FLAG_ON_AXIS
+    flags = inside.astype(np.int64) * PathFlag.INSIDE_SPHERE + on_axis.astype(np.int64) * PathFlag.ON_AXIS
     return WrapSide(straight=straight, arc=arc, tangent_point=q_t, direction=direction,
                     arc_start=theta_q, arc_sweep=sweep, sphere_center=centre, e1=e1, flags=flags)
 
 
-def arc_length_law_of_cosines(q_t: np.ndarray, c_t: np.ndarray, radius) -> np.ndarray:
+def arc_length_law_of_cosines(q_t: ArrayLike, c_t: ArrayLike, radius: ArrayLike) -> np.ndarray:
     """Arc length from the chord (Eq. 7.9 as restored): ``R acos(1 - c^2 / (2 R^2))``."""
     c2 = np.sum((np.asarray(q_t) - np.asarray(c_t)) ** 2, axis=-1)
     R = np.asarray(radius, dtype=float)
