@@ -48,9 +48,9 @@ def main() -> int:
     from msk_pipeline.export import opensim_check as oc
     from msk_pipeline.export.coordinates import COORDINATES, axis_jacobian
     from msk_pipeline.io.sto import read_sto
+    from msk_pipeline.model.simulation import kinematics_of, paths_of
     from msk_pipeline.pipeline import STAGE_BY_NAME, run_stage
     from msk_pipeline.stages.export_osim import export_folder
-    from msk_pipeline.model.simulation import kinematics_of, paths_of
     from msk_pipeline.stages.inputs import model_of
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -79,8 +79,9 @@ def main() -> int:
         bench("opensim_paths_ratio", t_osim / t_proj, "x")
 
         _, arms_q, _ = oc.lengths_and_moment_arms(osim_model, state, q)
-        res = oc.static_optimisation(out / "bench.osim", out / "bench.mot", tmp / "so", iso_force_n=model.pcsa * SIGMA_PA,
-                                     reserve_optimal_force_nm=0.01, joint_reaction=False)
+        res = oc.static_optimisation(out / "bench.osim", out / "bench.mot", tmp / "so",
+                                     iso_force_n=model.pcsa * SIGMA_PA, reserve_optimal_force_nm=0.01,
+                                     joint_reaction=False)
         J = axis_jacobian(q)
         arms_g = np.linalg.solve(np.swapaxes(J, 1, 2)[:, None], arms_q[..., None])[..., 0]
         M = required_moment(kin.rotation, kin.omega, kin.alpha, model.segment, model.gh_h, 9.81)

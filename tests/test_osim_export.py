@@ -14,8 +14,7 @@ from click.testing import CliRunner
 
 from msk_pipeline.cli import cli
 from msk_pipeline.errors import MskError
-from msk_pipeline.export.coordinates import (COORDINATES, axis_jacobian, coordinates_of, humerus_rotation,
-                                             joint_rotation)
+from msk_pipeline.export.coordinates import COORDINATES, axis_jacobian, coordinates_of, humerus_rotation, joint_rotation
 from msk_pipeline.export.polyfit import exponents, fit_lengths, term_gradients, terms
 from msk_pipeline.io.sto import format_sto, read_sto
 

@@ -33,9 +33,9 @@ from msk_pipeline.export import opensim_check as oc
 from msk_pipeline.export.coordinates import COORDINATES, axis_jacobian
 from msk_pipeline.export.polyfit import exponents, term_gradients
 from msk_pipeline.io.sto import read_sto
+from msk_pipeline.model.simulation import kinematics_of, paths_of
 from msk_pipeline.pipeline import STAGE_BY_NAME, run_stage
 from msk_pipeline.stages.export_osim import export_folder
-from msk_pipeline.model.simulation import kinematics_of, paths_of
 from msk_pipeline.stages.inputs import model_of
 
 pytestmark = pytest.mark.slow
@@ -221,8 +221,9 @@ def test_static_optimisation_matches(tmp_path_factory, model, enforce):
     failed = res.failed_frames
     peak = F.max()
     diff = np.abs(F - Fo)[ok].max(axis=0)
-    print(f"\n{model} ({enforce}): OpenSim StaticOptimization failed at {failed} of {len(F)} frames; project reserves at "
-          f"{int(opt.needs_reserve.sum())}; {int(ok.sum())} frames compared; max force difference {diff.max():.3f} N = {diff.max() / peak * 100:.2f} % of the "
+    print(f"\n{model} ({enforce}): OpenSim StaticOptimization failed at {failed} of {len(F)} frames; "
+          f"project reserves at {int(opt.needs_reserve.sum())}; {int(ok.sum())} frames compared; max force "
+          f"difference {diff.max():.3f} N = {diff.max() / peak * 100:.2f} % of the "
           f"peak {peak:.1f} N (per line {np.round(diff / peak * 100, 2).tolist()} %); max OpenSim activation "
           f"{res.activation.max():.3f}; max |reserve| OpenSim {np.abs(res.reserves_nm).max():.2e} N m")
     print(f"{model}: timing: static optimisation OpenSim {res.seconds:.3f} s, project {t_project:.4f} s "
@@ -251,7 +252,8 @@ def test_joint_reaction(tmp_path_factory, model, enforce):
     peak = np.linalg.norm(ours, axis=1).max()
     with_lines = joint_reaction_force(kin.rotation, kin.omega, kin.alpha, m.segment, m.gh_h, res.forces_n,
                                       e["paths"].action_dir, g)
-    print(f"\n{model} ({enforce}): joint reaction: max difference {diff.max():.3f} N ({diff.max() / peak * 100:.2f} % of "
+    print(f"\n{model} ({enforce}): joint reaction: max difference {diff.max():.3f} N "
+          f"({diff.max() / peak * 100:.2f} % of "
           f"{peak:.1f} N); project's reaction with the lines peaks at "
           f"{np.linalg.norm(with_lines, axis=1).max():.1f} N")
     assert diff.max() <= 0.02 * peak

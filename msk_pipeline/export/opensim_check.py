@@ -21,7 +21,7 @@ from msk_pipeline.export.osim import JOINT, reserve_name
 def import_opensim():
     """``opensim``, or ImportError naming the extra."""
     try:
-        import opensim  # noqa: F401
+        import opensim  # type: ignore[import-untyped]  # noqa: F401
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError("OpenSim is not installed: pip install -e '.[opensim]'") from exc
     opensim.Logger.removeFileSink()       # no opensim.log in the working directory
@@ -208,5 +208,5 @@ def static_optimisation(model_path: str | Path, mot_path: str | Path, out_dir: s
     return StaticOptimisationRun(
         time_s=forces["time"].to_numpy(), forces_n=forces[names].to_numpy(),
         reserves_nm=forces[[reserve_name(c) for c in COORDINATES]].to_numpy(),
-        activation=act[names].to_numpy(), failed_frames=failed, failed_times_s=failed_times, messages=list(messages), seconds=seconds,
-        reaction_n=reaction)
+        activation=act[names].to_numpy(), failed_frames=failed, failed_times_s=failed_times,
+        messages=list(messages), seconds=seconds, reaction_n=reaction)

@@ -30,16 +30,8 @@ from msk_pipeline.errors import MskError
 def format_sto(name: str, time_s, columns: dict, *, in_degrees: bool = False, comment: str = "") -> str:
     """A ``.sto``/``.mot`` document: a ``time`` column then ``columns`` (name -> (F,) values).
 
-    >>> print(format_sto("demo", [0.0, 0.5], {"a": [1.0, 2.0]}), end="")
-    demo
-    version=1
-    nRows=2
-    nColumns=2
-    inDegrees=no
-    endheader
-    time	a
-    0	1
-    0.5	2
+    >>> format_sto("demo", [0.0, 0.5], {"a": [1.0, 2.0]}).splitlines()
+    ['demo', 'version=1', 'nRows=2', 'nColumns=2', 'inDegrees=no', 'endheader', 'time\ta', '0\t1', '0.5\t2']
     """
     t = np.asarray(time_s, dtype=float)
     names = list(columns)
@@ -91,18 +83,18 @@ def read_sto(path: str | Path) -> StoTable:
     if not labels or labels[0].lower() != "time":
         raise MskError(f"first column is {labels[0]!r}, expected 'time'", file=str(path), field="time")
     rows = []
-    for k, ln in enumerate(lines[end + 2:], start=end + 3):
+    for row, ln in enumerate(lines[end + 2:], start=end + 3):
         if not ln.strip():
             continue
         parts = ln.split()
         if len(parts) != len(labels):
-            raise MskError(f"line {k} has {len(parts)} values, expected {len(labels)}", file=str(path),
-                           field=f"line {k}")
+            raise MskError(f"line {row} has {len(parts)} values, expected {len(labels)}", file=str(path),
+                           field=f"line {row}")
         try:
             rows.append([float(p) for p in parts])
         except ValueError:
-            raise MskError(f"line {k} holds a value that is not a number", file=str(path),
-                           field=f"line {k}") from None
+            raise MskError(f"line {row} holds a value that is not a number", file=str(path),
+                           field=f"line {row}") from None
     data = pd.DataFrame(np.array(rows, dtype=float).reshape(-1, len(labels)), columns=labels)
     data = data.rename(columns={labels[0]: "time"})
     in_deg = header.get("inDegrees", "no").lower() == "yes"

@@ -102,7 +102,7 @@ def fit_torus(lengths, q_move: np.ndarray, *, margin_deg: float = MARGIN_DEG, or
     L = lengths(x)
     G = coordinate_gradients(lengths, x)
     main = int(np.argmax(np.ptp(q_move, axis=0)))
-    best = None
+    best: PolynomialFit | None = None
     for order in orders:
         fit = fit_lengths(x, L, G, order, gradient_weight=GRADIENT_WEIGHT, main=main, off_order=OFF_ORDER)
         if best is None or fit.max_length_m.max() < best.max_length_m.max():
@@ -110,6 +110,7 @@ def fit_torus(lengths, q_move: np.ndarray, *, margin_deg: float = MARGIN_DEG, or
         if fit.max_length_m.max() <= target_m:
             best = fit
             break
+    assert best is not None
     return best, x
 
 
@@ -134,7 +135,8 @@ def _mesh_files(run: Run, folder: RunFolder) -> tuple[dict, dict, dict]:
     to_body = {"humerus": np.asarray(frames["scan_to_humerus"], dtype=float),
                "scapula": np.asarray(frames["scan_to_global"], dtype=float)}
     inputs = {"frames.json": folder.hash_of("frames.json")}
-    by_body, files = {}, {}
+    by_body: dict[str, list[str]] = {}
+    files: dict[str, bytes] = {}
     for body, bones in BODY_MESHES.items():
         for bone in bones:
             name = f"meshes/{bone}.ply"
@@ -183,7 +185,7 @@ def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, 
     lengths = _lengths_fn(run, model, path_model)
 
     fit_rows = []
-    wraps = ()
+    wraps: tuple[osim.WrapObject, ...] = ()
     if path_model == "torus":
         fit, _ = fit_torus(lengths, q)
         paths = tuple(osim.LinePath("function", coefficients=fit.coefficients[i], order=fit.order)
@@ -209,7 +211,7 @@ def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, 
                              "max_moment_arm_error_mm": 0.0})
 
     files: dict[str, bytes] = {}
-    meshes = {}
+    meshes: dict[str, list[str]] = {}
     if run.subject.meshes is not None:
         meshes, mesh_bytes_, mesh_inputs = _mesh_files(run, folder)
         files.update(mesh_bytes_)
@@ -224,7 +226,7 @@ def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, 
 
     t = kin.time_s
     deg = np.degrees(q)
-    files[f"{name}.mot"] = format_sto(f"{name} coordinates", t, dict(zip(COORDINATES, deg.T)),
+    files[f"{name}.mot"] = format_sto(f"{name} coordinates", t, dict(zip(COORDINATES, deg.T, strict=True)),
                                       in_degrees=True).encode()
     lines = list(model.line_ids)
     force = sim["force_n"]

@@ -33,8 +33,14 @@ import yaml
 
 from msk_pipeline.errors import MskError
 from msk_pipeline.io.sto import read_sto
-from msk_pipeline.validation.references import (CORRIDOR_COLUMNS, MOVEMENTS, QUANTITIES, SIGN_ELEVATOR,
-                                                UNITS, validate_corridors)
+from msk_pipeline.validation.references import (
+    CORRIDOR_COLUMNS,
+    MOVEMENTS,
+    QUANTITIES,
+    SIGN_ELEVATOR,
+    UNITS,
+    validate_corridors,
+)
 
 MAPPING_GLOB = "*.opensim.yaml"
 _KEYS = {"source", "citation", "movement", "quantity", "file", "units", "sign", "angle", "columns", "caveat"}
