@@ -28,7 +28,7 @@ from msk_pipeline.errors import MskError
 
 
 def format_sto(name: str, time_s, columns: dict, *, in_degrees: bool = False, comment: str = "") -> str:
-    """A ``.sto``/``.mot`` document: a ``time`` column then ``columns`` (name -> (F,) values).
+    r"""A ``.sto``/``.mot`` document: a ``time`` column then ``columns`` (name -> (F,) values).
 
     >>> format_sto("demo", [0.0, 0.5], {"a": [1.0, 2.0]}).splitlines()
     ['demo', 'version=1', 'nRows=2', 'nColumns=2', 'inDegrees=no', 'endheader', 'time\ta', '0\t1', '0.5\t2']
