@@ -233,3 +233,22 @@ def test_opensim_mapping_errors_name_the_file_and_field(tmp_path):
     with pytest.raises(MskError) as err:
         sto_corridors(path)
     assert "quantity" in str(err.value)
+
+
+@pytest.mark.slow
+def test_validate_reads_an_opensim_run_beside_the_config(tmp_path):
+    """A mapping file in references/ beside the config makes a user's OpenSim run one more
+    corridor of `msk validate` (validation.csv names its source)."""
+    import pandas as pd
+
+    cfg = write_run(tmp_path, name="v", model="torus", step_deg=10.0)
+    refs = tmp_path / "references"
+    refs.mkdir()
+    _user_run(refs)
+    assert invoke("-q", "simulate", cfg).exit_code == 0
+    assert invoke("-q", "moment-arms", cfg).exit_code == 0
+    result = invoke("-q", "validate", cfg)
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "processed" / "v" / "validation.csv")
+    mine = table[table["source"] == "my_run"]
+    assert not mine.empty and set(mine["quantity"]) == {"moment_arm"}

@@ -316,6 +316,7 @@ def load_references(*, reference_dir: str | Path | None = DEFAULT_REFERENCE_DIR,
     for folder in user_dirs:
         if Path(folder).is_dir():
             frames.append(read_corridor_folder(folder))
+    frames = [f for f in frames if not f.empty]     # an empty folder's frame has no numeric dtypes
     if not frames:
         return validate_corridors(pd.DataFrame(columns=list(REQUIRED_COLUMNS)))
     return pd.concat(frames, ignore_index=True)
