@@ -331,9 +331,9 @@ def test_bundled_subject_exports_load_with_meshes(tmp_path, run_name):
           f"{int((diff > LENGTH_TOL_M).sum())} line(s) above {LENGTH_TOL_M * 1e3:g} mm")
     # OpenSim evaluates the exported function as the project does: its difference from the project's
     # lengths is the fit error osim_fit.csv reports (the bundled subject's AC3 in abduction turns its
-    # moment arm by 57 mm within 3 deg near 82 deg, which order 22 follows to 0.15 mm only)
+    # moment arm by 57 mm within 3 deg near 82 deg: order 30 follows it to 0.09 mm)
     assert np.all(diff <= reported + 1e-6)
-    assert np.median(diff) <= LENGTH_TOL_M
+    assert diff.max() <= LENGTH_TOL_M
 
 
 def test_torus_function_holds_inside_the_exported_range(tmp_path_factory):

@@ -48,7 +48,7 @@ FIT_STEP_DEG = 1.0
 OFF_ORDER = 2
 #: polynomial orders tried for the torus function, lowest first; the first whose largest length error
 #: over the samples is below FIT_TARGET_M is used, else the most accurate
-FIT_ORDERS = (18, 22)
+FIT_ORDERS = (18, 22, 26, 30)
 FIT_TARGET_M = 0.05e-3
 #: weight of the gradient rows (1 rad counts as GRADIENT_WEIGHT m)
 GRADIENT_WEIGHT = 0.1
