@@ -379,3 +379,36 @@ def test_moment_arm_about_the_movement_axis_is_the_projects(tmp_path_factory, mo
     else:
         assert d_fd.max() <= ARM_TOL_M
         assert np.abs(osim_arm - geom).max() <= ARM_TOL_M
+
+
+def test_obstacle_set_cylinder_and_ellipsoid(tmp_path):
+    """A cylinder (the acromial lines) and an ellipsoid (the others) on the humeral head: OpenSim's
+    WrapCylinder and WrapEllipsoid find the project's geodesics (the difference is reported)."""
+    cfg = {"name": "obs", "subject": str(SUBJECT),
+           "movement": {"kind": "abduction", "start_deg": 0, "stop_deg": 90, "step_deg": 2, "duration_s": 2.0},
+           "paths": {"model": "obstacle_set", "bulging": False, "bone_correction": False,
+                     "obstacles": {"shapes": [
+                         {"kind": "cylinder", "centre_mm": [0, 0, -135.51], "radius_mm": 30, "axis": [0, 1, 0],
+                          "lines": [f"AC{i}" for i in range(1, 8)]},
+                         {"kind": "ellipsoid", "centre_mm": [0, 0, -135.51], "semi_axes_mm": [38, 36, 42],
+                          "lines": ["CL1", "CL2", "CL3", "SC1", "SC2"]}]}},
+           "dynamics": {"enforce": "movement_axis"},
+           "output": {"root": str(tmp_path / "processed"), "reports": str(tmp_path / "reports")}}
+    (tmp_path / "obs.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    run = load_run_config(tmp_path / "obs.yaml")
+    run_stage(run, STAGE_BY_NAME["simulate"])
+    run_stage(run, STAGE_BY_NAME["export-osim"])
+    out = export_folder(run)
+    with oc.opensim_messages("Warn") as messages:
+        osim_model, state = oc.load(out / "obs.osim")
+    assert messages == []
+    q = np.radians(read_sto(out / "obs.mot").data[list(COORDINATES)].to_numpy())
+    L, _, _ = oc.lengths_and_moment_arms(osim_model, state, q)
+    sim = np.load(run.folder / "simulation.npz")
+    flags = np.load(run.folder / "paths.npz")["flags"]
+    wraps = (flags & int(PathFlag.LIFT_OFF)) == 0
+    diff = np.abs(L - sim["lengths_m"])
+    print(f"\nobstacle set: cylinder lines max {diff[:, :7].max() * 1e3:.4f} mm, ellipsoid lines max "
+          f"{diff[:, 7:].max() * 1e3:.4f} mm; {int(wraps[:, :7].sum())} and {int(wraps[:, 7:].sum())} wrapping pairs")
+    assert wraps[:, :7].sum() > 0 and wraps[:, 7:].sum() > 0
+    assert diff.max() <= 0.5e-3
