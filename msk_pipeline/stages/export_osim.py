@@ -179,7 +179,7 @@ def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, 
     if np.abs(np.degrees(q[:, 1])).max() > MAX_AXIAL_DEG:
         raise ArtefactError(f"the movement reaches an axial rotation of {np.degrees(np.abs(q[:, 1])).max():.0f} deg, "
                             f"too near the gimbal lock of the exported joint (limit {MAX_AXIAL_DEG:g} deg)",
-                            file=str(run.config_path))
+                            file=str(run.config_path), field="movement")
     margin = np.radians(MARGIN_DEG)
     q_range = np.column_stack([q.min(axis=0) - margin, q.max(axis=0) + margin])
     lengths = _lengths_fn(run, model, path_model)
