@@ -10,18 +10,19 @@ Prints ``BENCH <name>=<median seconds> s``.
 from __future__ import annotations
 
 import sys
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench, median_time  # noqa: E402
+from _common import bench, median_time
 
-from msk_pipeline.core.dynamics import required_moment  # noqa: E402
-from msk_pipeline.core.kinematics import axis_angle_matrix  # noqa: E402
-from msk_pipeline.core.model import A_REST, Segment  # noqa: E402
-from msk_pipeline.core.optimisation import static_optimisation  # noqa: E402
+from msk_pipeline.core.dynamics import required_moment
+from msk_pipeline.core.kinematics import axis_angle_matrix
+from msk_pipeline.core.model import A_REST, Segment
+from msk_pipeline.core.optimisation import static_optimisation
 
 GH_H = np.array([0.0, 0.0, -0.13551])
 SEGMENT = Segment(mass=3.05, inertia_cog=np.diag([0.0253, 0.0277, 0.0053]))
@@ -61,13 +62,12 @@ def main():
         arms, m_req, cap, pcsa = problem(n_lines)
         res = static_optimisation(arms, m_req, cap, pcsa)
         name = f"optimisation_91x{n_lines}"
-        bench(f"{name}_s", median_time(lambda: static_optimisation(arms, m_req, cap, pcsa),
-                                       repeat=repeat), "s")
+        bench(f"{name}_s", median_time(partial(static_optimisation, arms, m_req, cap, pcsa), repeat=repeat), "s")
         bench(f"{name}_frames_needing_reserve", int(res.needs_reserve.sum()), "frames")
         bench(f"{name}_max_iterations", int(res.iterations.max()), "iterations")
         bench(f"{name}_movement_axis_s",
-              median_time(lambda: static_optimisation(arms, m_req, cap, pcsa, enforce="movement_axis",
-                                                      axis=[0.0, 0.0, 1.0]), repeat=repeat), "s")
+              median_time(partial(static_optimisation, arms, m_req, cap, pcsa, enforce="movement_axis",
+                                  axis=[0.0, 0.0, 1.0]), repeat=repeat), "s")
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -50,7 +50,10 @@ _SUFFIX_RE = re.compile(r"^(?P<stem>.+?)_(?P<unit>" + "|".join(sorted(UNIT_SUFFI
 _VALUE_WITH_UNIT = re.compile(r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[A-Za-z%/^0-9 ]*[A-Za-z%]+\s*$")
 
 
-_SafeBase = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml when present: same grammar, faster
+if TYPE_CHECKING:
+    from yaml import SafeLoader as _SafeBase
+else:
+    _SafeBase = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml when present: same grammar, faster
 
 
 class _UniqueKeyLoader(_SafeBase):
@@ -319,7 +322,10 @@ def format_validation_error(exc: ValidationError, model: type[BaseModel], data=N
         if unit:
             return field, f"unknown key: {unit}"
         close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
-        hint = f" (did you mean {close[0]!r}?)" if close else (f" (expected one of: {', '.join(known)})" if known else "")
+        if close:
+            hint = f" (did you mean {close[0]!r}?)"
+        else:
+            hint = f" (expected one of: {', '.join(known)})" if known else ""
         return field, f"unknown key{hint}"
     if kind == "missing":
         return field, "required key is missing"
@@ -422,7 +428,7 @@ class Run:
         return resolve_path(self.subject_path.parent / relative, file=str(self.subject_path), field="meshes",
                             what="mesh file")
 
-    def with_config(self, config: RunConfig, subject: SubjectConfig | None = None) -> "Run":
+    def with_config(self, config: RunConfig, subject: SubjectConfig | None = None) -> Run:
         return Run(config, self.config_path, subject or self.subject, self.subject_path)
 
 

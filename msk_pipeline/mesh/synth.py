@@ -128,7 +128,7 @@ def _union(solids):
 def _chain(points, radius: float, segments: int = 32):
     """Union of capsules between consecutive points."""
     balls = [_sphere(p, radius, segments) for p in points]
-    return _union([_hull([a, b]) for a, b in zip(balls, balls[1:])])
+    return _union([_hull([a, b]) for a, b in zip(balls, balls[1:], strict=False)])
 
 
 def _unit(v):
@@ -154,7 +154,7 @@ def bone_solids(lines: Lines) -> dict:
     # humerus
     ins, n_ins = g["insertion"], g["n_ins"]
     rho = 3.0
-    tuber_balls = [_sphere(p - rho * n, rho, 24) for p, n in zip(ins, n_ins)]
+    tuber_balls = [_sphere(p - rho * n, rho, 24) for p, n in zip(ins, n_ins, strict=True)]
     y0, y1 = ins[:, 1].min() - 12.0, ins[:, 1].max() + 12.0
     tuber_balls += [_sphere((0.0, y0, 0.0), 10.0), _sphere((0.0, y1, 0.0), 10.0)]
     humerus = _union([
@@ -274,7 +274,8 @@ def add_segmentation_defects(vertices: np.ndarray, faces: np.ndarray, *, rng: np
     tri = v[f]
     # slivers and tiny triangles: split chosen faces in three around a new vertex
     chosen = rng.choice(len(f), size=n_slivers + n_tiny, replace=False)
-    new_v, new_f = [], []
+    new_v: list[np.ndarray] = []
+    new_f: list[list[int]] = []
     for k, fi in enumerate(chosen):
         a, b, c = tri[fi]
         if k < n_slivers:
@@ -443,7 +444,8 @@ def write_synthetic_subject(out_dir: str | Path, subject, *, seed: int = 0,
     raw, truth = synthetic_shoulder(lines_from_subject(subject), seed=seed, raw_edge_mm=raw_edge_mm)
     written = []
     for name, filename in RAW_FILES.items():
-        data = raw_file_bytes(*raw[name], Path(filename).suffix.lstrip("."))
+        vertices, faces = raw[name]
+        data = raw_file_bytes(vertices, faces, Path(filename).suffix.lstrip("."))
         written.append(atomic_write_bytes(out_dir / filename, data))
     text = json.dumps(truth, indent=2, sort_keys=True) + "\n"
     written.append(atomic_write_bytes(out_dir / "ground_truth.json", text.encode("utf-8")))

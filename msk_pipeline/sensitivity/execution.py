@@ -29,9 +29,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -105,7 +106,7 @@ def evaluate_chunk(fn: Callable, start: int, xs: np.ndarray, output_shape: tuple
             if yi.shape != tuple(output_shape):
                 raise MskError(f"evaluation returned shape {yi.shape}, expected {tuple(output_shape)}")
             y[i] = yi
-        except Exception as exc:   # noqa: BLE001 - every failure is recorded, none is lost
+        except Exception as exc:   # every failure is recorded, none is lost
             errors[i] = _one_line(exc) or type(exc).__name__
     return start, y, errors
 
@@ -117,8 +118,15 @@ class ChunkStore:
     def __init__(self, root: str | Path | None):
         self.root = None if root is None else Path(root)
 
+    @property
+    def folder(self) -> Path:
+        """The store's folder (an error for a store without one)."""
+        if self.root is None:
+            raise MskError("this sample store has no folder")
+        return self.root
+
     def chunk_path(self, start: int) -> Path:
-        return self.root / f"{CHUNK_PREFIX}{start:09d}.npz"
+        return self.folder / f"{CHUNK_PREFIX}{start:09d}.npz"
 
     def open(self, meta: dict, *, resume: bool) -> set[int]:
         """Prepare the store for ``meta``; returns the starts of complete chunks kept."""
@@ -149,7 +157,7 @@ class ChunkStore:
         try:
             with np.load(path, allow_pickle=False) as z:
                 return {k: z[k] for k in z.files}
-        except Exception:   # noqa: BLE001 - a damaged chunk is evaluated again
+        except Exception:   # a damaged chunk is evaluated again
             return None
 
     def write(self, start: int, y: np.ndarray, errors: Sequence[str]) -> None:
@@ -207,7 +215,7 @@ def _dask(fn, tasks, shape, scheduler) -> Iterator:
             start, n = pending.pop(fut.key)
             try:
                 out = fut.result()
-            except Exception as exc:   # noqa: BLE001 - a lost worker fails its chunk only
+            except Exception as exc:   # a lost worker fails its chunk only
                 out = (start, np.full((n, *shape), np.nan), [_one_line(exc)] * n)
             fut.release()
             yield out
@@ -276,19 +284,21 @@ def run_samples(fn: Callable[[np.ndarray], Any], X: np.ndarray, *, output_shape:
             n_evaluated += len(y)
             bar.update(len(y))
 
+    y_out: np.ndarray
     if y_mem is None:
         # assemble into a file-backed array: the parent's memory does not grow with the samples
-        y_out = np.lib.format.open_memmap(chunks.root / RESULTS_FILE, mode="w+", dtype=np.float64,
-                                          shape=(n, *shape))
+        y_file = np.lib.format.open_memmap(chunks.folder / RESULTS_FILE, mode="w+", dtype=np.float64,
+                                           shape=(n, *shape))
         for s in starts:
             chunk = chunks.read(chunks.chunk_path(s))
             if chunk is None or chunk["y"].shape != (min(chunk_size, n - s), *shape):
                 raise MskError("chunk is missing or damaged after the run", file=str(chunks.chunk_path(s)))
-            y_out[s:s + len(chunk["y"])] = chunk["y"]
+            y_file[s:s + len(chunk["y"])] = chunk["y"]
             for i, e in enumerate(chunk["error"]):
                 if e:
                     errors_mem[s + i] = str(e)
-        y_out.flush()
+        y_file.flush()
+        y_out = y_file
     else:
         y_out = y_mem
     failures = [Failure(i, X[i].copy(), errors_mem[i]) for i in sorted(errors_mem)]

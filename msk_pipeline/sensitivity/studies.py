@@ -9,22 +9,33 @@ the samples and writes the tables.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from msk_pipeline import __version__
 from msk_pipeline.config.load import Run
-from msk_pipeline.config.sensitivity import SensitivityConfig
+from msk_pipeline.config.sensitivity import Movement, SensitivityConfig
+from msk_pipeline.errors import MskError
 from msk_pipeline.io.manifest import config_hash
 from msk_pipeline.sensitivity import global_analysis as ga
 from msk_pipeline.sensitivity import oat
 from msk_pipeline.sensitivity.execution import SampleResults
-from msk_pipeline.sensitivity.parameters import (FORCES, SUMMARIES, ModelFunction, Perturbation, Variable,
-                                                 default_evaluator, derived_values, line_layout,
-                                                 resolve_targets, with_movement)
+from msk_pipeline.sensitivity.parameters import (
+    FORCES,
+    SUMMARIES,
+    ModelFunction,
+    Perturbation,
+    Variable,
+    default_evaluator,
+    derived_values,
+    line_layout,
+    resolve_targets,
+    with_movement,
+)
 
 
 def sensitivity_config(run: Run) -> SensitivityConfig:
@@ -74,7 +85,8 @@ def _key(kind: str, run: Run, variables, evaluator) -> str:
             "subject": run.subject.model_dump(mode="json"),
             "variables": [[v.name, v.mode, [[t.name, t.baseline, t.derived] for t in v.targets]]
                           for v in variables],
-            "evaluator": f"{getattr(evaluator, '__module__', '')}.{getattr(evaluator, '__qualname__', repr(evaluator))}"}
+            "evaluator": f"{getattr(evaluator, '__module__', '')}."
+                         f"{getattr(evaluator, '__qualname__', repr(evaluator))}"}
     return config_hash(spec)
 
 
@@ -83,13 +95,14 @@ def plan_studies(run: Run, cfg: SensitivityConfig, *, evaluator: Callable[[Run],
     evaluator = evaluator or default_evaluator
     seed = run.config.seed if cfg.seed is None else cfg.seed
     studies: list[Study] = []
-    for kind in cfg.movements or [None]:
+    kinds: list[Movement | None] = list(cfg.movements) if cfg.movements else [None]
+    for kind in kinds:
         mrun = with_movement(run, kind)
         movement = mrun.config.movement.name
         derived = derived_values(mrun)
         line_ids, part_ids, part_index = line_layout(mrun)
 
-        def function(variables):
+        def function(variables, mrun=mrun, line_ids=line_ids, part_ids=part_ids, part_index=part_index):
             return ModelFunction(Perturbation(mrun, tuple(variables)), line_ids, part_ids, part_index, evaluator)
 
         if cfg.oat.enabled:
@@ -128,10 +141,12 @@ def _selected(res: SampleResults, cfg: SensitivityConfig) -> np.ndarray:
 
 def _oat_frame(study: Study, res: SampleResults, cfg: SensitivityConfig) -> pd.DataFrame:
     names, kinds, parts = _output_meta(study.fn)
+    if study.rows is None or study.inputs is None:
+        raise MskError(f"OAT study {study.label} has no design rows")
     t = oat.oat_table(_selected(res, cfg), study.rows, input_names=study.inputs, output_names=names,
                       output_kinds=kinds, ns_threshold_pct=cfg.oat.ns_threshold_pct,
                       min_force_n=cfg.oat.min_force_n)
-    part_of = dict(zip(names, parts))
+    part_of = dict(zip(names, parts, strict=True))
     t = t[t["output_kind"] == "line"].rename(columns={"output_id": "line_id"}).drop(columns="output_kind")
     t.insert(0, "movement", study.movement)
     t.insert(2, "part", t["line_id"].map(part_of))
@@ -144,21 +159,24 @@ def _global_frame(study: Study, res: SampleResults, cfg: SensitivityConfig) -> t
     y = _selected(res, cfg)
     names, kinds, parts = _output_meta(study.fn)
     seed = ga.salib_seed(study.seed, f"{study.kind}_analysis")
+    if study.problem is None:
+        raise MskError(f"global study {study.label} has no SALib problem")
+    t2: pd.DataFrame | None
     if study.kind == "sobol":
-        c = cfg.sobol
+        s = cfg.sobol
         t, t2 = ga.sobol_tables(study.problem, study.X, y, output_names=names,
-                                second_order=c.second_order, resamples=c.resamples, conf_level=c.conf_level,
+                                second_order=s.second_order, resamples=s.resamples, conf_level=s.conf_level,
                                 seed=seed)
     else:
-        c = cfg.morris
-        t = ga.morris_table(study.problem, study.X, y, output_names=names, levels=c.levels,
-                            resamples=c.resamples, conf_level=c.conf_level, seed=seed)
+        m = cfg.morris
+        t = ga.morris_table(study.problem, study.X, y, output_names=names, levels=m.levels,
+                            resamples=m.resamples, conf_level=m.conf_level, seed=seed)
         t = t.rename(columns={"mu": "mu_n", "mu_star": "mu_star_n", "mu_star_conf": "mu_star_conf_n",
                               "sigma": "sigma_n"})
         t2 = None
-    kind_of, part_of = dict(zip(names, kinds)), dict(zip(names, parts))
-    mean_of = dict(zip(names, np.asarray(y).mean(axis=0)))   # the output's mean over the samples [N]
-    out = []
+    kind_of, part_of = dict(zip(names, kinds, strict=True)), dict(zip(names, parts, strict=True))
+    mean_of = dict(zip(names, np.asarray(y).mean(axis=0), strict=True))   # the output's mean over the samples [N]
+    out: list[pd.DataFrame | None] = []
     for frame in (t, t2):
         if frame is None:
             out.append(None)
@@ -178,7 +196,8 @@ def _failures_frame(items: list[tuple[Study, SampleResults]]) -> pd.DataFrame:
     for study, res in items:
         names = study.fn.perturbation.names
         for f in res.failures:
-            values = "; ".join(f"{n}={v:.6g}" for n, v in zip(names, f.values) if v != 0 or study.kind != "oat")
+            values = "; ".join(f"{n}={v:.6g}" for n, v in zip(names, f.values, strict=True)
+                               if v != 0 or study.kind != "oat")
             rows.append({"study": study.kind, "movement": study.movement, "sample": f.index,
                          "values": values or "(baseline)", "error": f.message})
     return pd.DataFrame(rows, columns=["study", "movement", "sample", "values", "error"])
@@ -192,7 +211,10 @@ def study_tables(done: list[tuple[Study, SampleResults]], cfg: SensitivityConfig
     problem line; ``failures`` lists every failed evaluation.
     """
     problems: list[str] = []
-    oat_frames, sobol_frames, s2_frames, morris_frames = [], [], [], []
+    oat_frames: list[pd.DataFrame] = []
+    sobol_frames: list[pd.DataFrame] = []
+    s2_frames: list[pd.DataFrame] = []
+    morris_frames: list[pd.DataFrame] = []
     for study, res in done:
         if study.kind == "oat":
             if not np.all(np.isfinite(res.y[0])):
@@ -202,9 +224,9 @@ def study_tables(done: list[tuple[Study, SampleResults]], cfg: SensitivityConfig
             continue
         if res.n_failed:
             f = res.failures[0]
+            values = ", ".join(f"{n}={v:.6g}" for n, v in zip(study.fn.perturbation.names, f.values, strict=True))
             problems.append(f"{res.n_failed} {study.kind} evaluation(s) of {study.movement} failed, first "
-                            f"sample {f.index} ({', '.join(f'{n}={v:.6g}' for n, v in zip(study.fn.perturbation.names, f.values))}): "
-                            f"{f.message}")
+                            f"sample {f.index} ({values}): {f.message}")
             continue
         t, t2 = _global_frame(study, res, cfg)
         (sobol_frames if study.kind == "sobol" else morris_frames).append(t)

@@ -12,8 +12,8 @@ from msk_pipeline.config.load import Run
 from msk_pipeline.errors import Diagnostics
 from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.model.simulation import simulate_model
-from msk_pipeline.stages.inputs import FRONT_END_FILES, model_of
 from msk_pipeline.model.tables import simulation_tables
+from msk_pipeline.stages.inputs import FRONT_END_FILES, model_of
 
 STAGE = "simulate"
 
@@ -45,7 +45,7 @@ def run_simulate(run: Run) -> tuple[list, Diagnostics]:
     kw = {"stage": STAGE, "inputs": input_hashes(run), "config_sha256": stage_config_hash(run)}
     written = []
     for name, table in tables.items():
-        if name.endswith(".npz"):
+        if isinstance(table, dict):                 # the .npz artefacts
             written.append(folder.write_npz(name, table, **kw))
         else:
             written.append(folder.write_csv(name, table, **kw))

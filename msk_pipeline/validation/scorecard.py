@@ -31,6 +31,8 @@ an origin (x, y, z) in the global frame (X lateral, Y superior, Z posterior)
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -67,7 +69,7 @@ SC = ("SC1", "SC2")
 #: force of the largest of ``lines``), angle (peak angle of each of ``lines``), inactive (every one of
 #: ``lines``), comparable (peak of each of ``lines`` within a factor 2 of the largest of ``ref_lines``),
 #: minor (peak of each of ``lines`` below ``MINOR_SHARE`` of the largest of ``ref_lines``).
-FORCE_STATEMENTS = (
+FORCE_STATEMENTS: tuple[dict[str, Any], ...] = (
     {"id": "A1", "movement": "abduction", "kind": "most_active", "lines": AC_BUT_5, "rivals_excluded": (),
      "quote": "\"The results highlight the acromial part (except the line AC5) as the most active\"",
      "reading": "each of AC1-4, AC6, AC7 peaks above every other line"},
@@ -217,7 +219,7 @@ def score_roles(moment_arms: pd.DataFrame, movement: str, *, crossings: pd.DataF
             else:
                 reason = f"wrong sign at {bad.sum()} angle(s) from {first:g}° (no torus-plane crossing)"
             if ref is not None:
-                other = ref.reindex(list(zip([lid] * int(bad.sum()), a[bad]))).to_numpy(float)
+                other = ref.reindex(list(zip([lid] * int(bad.sum()), a[bad], strict=True))).to_numpy(float)
                 reason += (f"; {reference_name} has the stated sign at {int((other * sign > 0).sum())} of "
                            "these angles")
         rows.append({"movement": movement, "line_id": lid, "part": g["part"].iloc[0],
@@ -354,7 +356,7 @@ def score_forces(simulation: pd.DataFrame, movement: str, *, crossings: pd.DataF
             hit = bool(max(errs) <= ANGLE_TOL_DEG)
             model = ", ".join(f"{lid} {p.loc[lid, 'peak_angle_deg']:g}°" for lid in chosen)
             if not hit:
-                reason = _angle_reason([lid for lid, e in zip(chosen, errs) if e > ANGLE_TOL_DEG], p,
+                reason = _angle_reason([lid for lid, e in zip(chosen, errs, strict=True) if e > ANGLE_TOL_DEG], p,
                                        s["thesis"], cross)
         elif kind == "inactive":
             v = p.loc[lines, "peak_force_n"]
