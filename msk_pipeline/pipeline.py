@@ -33,6 +33,7 @@ class Stage:
     params: tuple[str, ...] = ()
     needs_meshes: bool = False
     help: str = ""
+    in_run: bool = True  # run by `msk run` (export-osim is not: it is asked for by name)
 
     def load(self):
         return getattr(importlib.import_module(f"msk_pipeline.stages.{self.module}"), self.function)
@@ -69,6 +70,11 @@ STAGES: tuple[Stage, ...] = (
           params=(*MECHANICS, "moment_arms", "output", "sensitivity"),
           help="Compare with literature, published models and EMG; writes validation.csv and "
                "reports/<run>/report.html."),
+    Stage("export-osim", "export_osim", "run_export_osim", ("osim_export.csv", "osim_fit.csv"),
+          inputs=("simulation.npz", "moments.csv", "frames.json", "mesh_report.csv"),
+          params=(*MECHANICS, "output"), in_run=False,
+          help="OpenSim model, movement and results; writes exports/<run>/<run>.osim, .mot, *.sto "
+               "(beside the output root) and osim_export.csv, osim_fit.csv."),
     Stage("sensitivity", "sensitivity", "run_sensitivity", ("sensitivity_failures.csv",),
           inputs=FRONT_END, params=(*MECHANICS, "moment_arms", "sensitivity", "seed"),
           help="One-at-a-time, Sobol and Morris sensitivity; writes sensitivity_*.csv and plots."),

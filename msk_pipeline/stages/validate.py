@@ -112,6 +112,9 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     sim, crossings = t.get("simulation.csv"), t.get("crossings.csv")
     references = load_references(reference_dir=reference_dir,
                                  user_dirs=user_reference_dirs(run) if user_dirs is None else user_dirs)
+    from msk_pipeline.validation.opensim_results import opensim_result_references  # a user's OpenSim .sto runs
+    if not (osim_refs := opensim_result_references(user_reference_dirs(run) if user_dirs is None else user_dirs)).empty:
+        references = pd.concat([references, osim_refs], ignore_index=True)
     curves = M.model_curves(lengths=t["lengths.csv"], moment_arms=t.get("moment_arms.csv"), simulation=sim)
     metrics = M.validate_curves(curves, references)
     summary = M.summarise(metrics[metrics["role"] == "validation"])
