@@ -5,7 +5,7 @@ Layers, top to bottom; a module may import from its own layer or any layer below
 7. ``cli``, ``api``: the command line and the three-call library API (entry points);
 6. ``pipeline``: the stage table, freshness and the run of several stages;
 5. ``stages``: one thin module per stage (reads declared inputs, writes artefacts);
-4. ``model``, ``validation``, ``sensitivity``, ``mesh``, ``io``, ``testing``: the library
+4. ``model``, ``validation``, ``sensitivity``, ``mesh``, ``io``, ``export``, ``testing``: the library
    (they may use each other: the sensitivity study runs the model, mesh repair reads meshes
    through ``io``);
 3. ``config``: the typed configs; above the core because ``paths.model`` is checked against
@@ -35,7 +35,7 @@ LAYERS = {
     "cli": 7, "api": 7,
     "pipeline": 6,
     "stages": 5,
-    "model": 4, "validation": 4, "sensitivity": 4, "mesh": 4, "io": 4, "testing": 4,
+    "model": 4, "validation": 4, "sensitivity": 4, "mesh": 4, "io": 4, "export": 4, "testing": 4,
     "config": 3,
     "core": 2,
     "errors": 1, "resources": 1,
@@ -111,7 +111,7 @@ def violations() -> list[str]:
 def test_every_import_points_down_the_layers():
     found = violations()
     assert not found, ("imports against the layer order cli/api > pipeline > stages > "
-                       "{model, validation, sensitivity, mesh, io, testing} > config > core > "
+                       "{model, validation, sensitivity, mesh, io, export, testing} > config > core > "
                        "{errors, resources} (docs/architecture.md):\n" + "\n".join(found))
 
 
