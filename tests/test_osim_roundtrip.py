@@ -34,7 +34,7 @@ from msk_pipeline.export.coordinates import COORDINATES, axis_jacobian
 from msk_pipeline.export.polyfit import exponents, term_gradients
 from msk_pipeline.io.sto import read_sto
 from msk_pipeline.model.simulation import kinematics_of, paths_of
-from msk_pipeline.pipeline import STAGE_BY_NAME, run_stage
+from msk_pipeline.pipeline import STAGE_BY_NAME, is_fresh, run_stage
 from msk_pipeline.stages.export_osim import export_folder
 from msk_pipeline.stages.inputs import model_of
 
@@ -303,15 +303,48 @@ def test_damping_maps_to_the_thesis_dashpot(tmp_path_factory):
         assert mu.getPassiveFiberDampingForce(state) == pytest.approx(k[i] * v, rel=1e-9)
 
 
+@pytest.fixture(scope="module")
+def bundled_runs(tmp_path_factory):
+    """The bundled subject generated into a temporary folder and run to `simulate` for abduction,
+    then for flexion from a copy of that run folder (the mesh stages stay fresh: only the movement
+    changed)."""
+    import shutil
+    import subprocess
+    import sys
+
+    base = tmp_path_factory.mktemp("bundled")
+    raw = base / "raw"
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "make_synthetic_subject.py"), "--out", str(raw)],
+                   check=True, capture_output=True)
+    text = (ROOT / "configs" / "subjects" / "synthetic_shoulder.yaml").read_text()
+    (base / "subject.yaml").write_text(text.replace("../../data/raw/synthetic_shoulder/", f"{raw}/"))
+    runs = {}
+    for name in ("abduction", "flexion"):
+        cfg = yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text())
+        cfg.update({"subject": "subject.yaml", "output": {"root": str(base / "processed"),
+                                                          "reports": str(base / "reports")}})
+        path = base / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+        if name == "flexion":
+            shutil.copytree(base / "processed" / "abduction", base / "processed" / "flexion")
+        run = load_run_config(path)
+        for stage in ("clean-mesh", "attachments", "tori", "simulate"):
+            if name == "abduction" or stage == "simulate":
+                run_stage(run, STAGE_BY_NAME[stage])
+            else:
+                assert is_fresh(run, STAGE_BY_NAME[stage]), stage
+        runs[name] = run
+    return runs
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("run_name", ["abduction", "flexion"])
-def test_bundled_subject_exports_load_with_meshes(tmp_path, run_name):
+def test_bundled_subject_exports_load_with_meshes(bundled_runs, tmp_path, run_name):
     """The bundled mesh subject's runs export a model with bone meshes that OpenSim loads without
-    warnings (needs `make synth` and `msk run configs/<run>.yaml` first)."""
+    warnings."""
     from msk_pipeline.stages.export_osim import export_run
 
-    run = load_run_config(ROOT / "configs" / f"{run_name}.yaml")
-    if not (run.folder / "simulation.npz").exists() or not (run.folder / "meshes" / "humerus.ply").exists():
-        pytest.skip(f"needs the simulated bundled subject: make synth && msk run configs/{run_name}.yaml")
+    run = bundled_runs[run_name]
     files, fit, _, _, _ = export_run(run)
     for name, data in files.items():
         (tmp_path / name).write_bytes(data)
