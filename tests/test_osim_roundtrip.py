@@ -375,7 +375,7 @@ def test_torus_function_holds_inside_the_exported_range(tmp_path_factory):
     only low powers of the off-movement coordinates, which a full basis would blow up between the
     samples (by kilometres: tested while building it)."""
     from msk_pipeline.export.coordinates import humerus_rotation
-    from msk_pipeline.stages.export_osim import MARGIN_DEG
+    from msk_pipeline.export.torus_fit import MARGIN_DEG
 
     e = exported(tmp_path_factory, "torus")
     rng = np.random.default_rng(7)
