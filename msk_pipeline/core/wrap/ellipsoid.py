@@ -110,23 +110,30 @@ def wrap_ellipsoid(p: ArrayLike, s: ArrayLike, semi_axes: ArrayLike, *, arc_poin
             axis_ps = unit(su[near] - pu[near])
             e1 = perpendicular(axis_ps)
             e2 = cross(axis_ps, e1)
+            # the four starts in one batch (one Newton run), compared in order afterwards
+            starts = []
             for off in (0.35 * e1, -0.35 * e1, 0.35 * e2, -0.35 * e2):
                 alt = wrap_sphere(pu[near] - off, su[near] - off, 1.0, arc_points=nodes)
                 ok = alt.active
-                if not ok.any():
-                    continue
-                sel = near[ok]
-                x0 = (alt.arc_points[ok] + off[ok][:, None, :]) * a[idx][sel][:, None, :]
-                xk, ck = _ellipsoid_newton(p[idx][sel], s[idx][sel], a[idx][sel], x0, tol=tol,
-                                           max_iter=max_iter)
-                fk = np.where(ck, _ellipsoid_objective(xk, p[idx][sel], s[idx][sel], m), np.inf)
-                better = fk < f_best[ok] - 1e-15
-                if better.any():
-                    x[sel[better]] = xk[better]
-                    conv[sel[better]] = True
-                    tmp = f_best[ok]
-                    tmp[better] = fk[better]
-                    f_best[ok] = tmp
+                if ok.any():
+                    sel = near[ok]
+                    starts.append((ok, sel, (alt.arc_points[ok] + off[ok][:, None, :]) * a[idx][sel][:, None, :]))
+            if starts:
+                sel_all = np.concatenate([st[1] for st in starts])
+                xs, cs = _ellipsoid_newton(p[idx][sel_all], s[idx][sel_all], a[idx][sel_all],
+                                           np.concatenate([st[2] for st in starts]), tol=tol, max_iter=max_iter)
+                fs = np.where(cs, _ellipsoid_objective(xs, p[idx][sel_all], s[idx][sel_all], m), np.inf)
+                pos = 0
+                for ok, sel, _x0 in starts:
+                    xk, fk = xs[pos:pos + sel.size], fs[pos:pos + sel.size]
+                    pos += sel.size
+                    better = fk < f_best[ok] - 1e-15
+                    if better.any():
+                        x[sel[better]] = xk[better]
+                        conv[sel[better]] = True
+                        tmp = f_best[ok]
+                        tmp[better] = fk[better]
+                        f_best[ok] = tmp
             flags[idx[near]] |= PathFlag.AMBIGUOUS
         d = np.diff(x, axis=1)
         g_len = np.sqrt(m * np.einsum("akc,akc->a", d, d))
@@ -202,6 +209,95 @@ def _retract_all(x: np.ndarray, p: np.ndarray, s: np.ndarray, inv_a2: np.ndarray
     return out
 
 
+def _reduced_hessian(tb: np.ndarray, lx: np.ndarray, G: np.ndarray, ua: np.ndarray, la: np.ndarray,
+                     ub: np.ndarray, lb: np.ndarray, lam: np.ndarray, ia: np.ndarray,
+                     m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Hessian of the Lagrangian in the tangent bases ``tb`` (A, K, 3, 2), in blocks.
+
+    ``H = (m/G) lap (x) I - (m^2/G^3) lx lx^T + (I - u u^T)/l`` on the end nodes
+    ``- 2 lam_k diag(1/a^2)`` on the diagonal.  The Laplacian is tridiagonal, so
+    the reduced Hessian is ``B - c r r^T``: ``B`` block tridiagonal with 2 x 2
+    blocks (diagonal ``d`` (A, K, 2, 2), upper ``u`` (A, K-1, 2, 2), lower ``u^T``)
+    and a rank-one term, ``c = m^2/G^3`` (A,), ``r`` (A, K, 2).  The unused
+    direction of each end node gets a unit diagonal.
+    """
+    r = (tb * lx[..., None]).sum(axis=-2)                     # (A, K, 2)
+    c_m = (m / G)[:, None, None, None]
+    k = tb.shape[1]
+    lapd = np.full(k, 2.0)
+    lapd[0] = lapd[-1] = 1.0
+    ttb = (tb[..., :, None] * tb[..., None, :]).sum(axis=-3)
+    tmt = ((tb * ia[:, None, :, None])[..., :, None] * tb[..., None, :]).sum(axis=-3)
+    d = c_m * lapd[None, :, None, None] * ttb - 2.0 * lam[:, :, None, None] * tmt
+    ta = (tb[:, 0] * ua[..., None]).sum(axis=-2)
+    d[:, 0] += (ttb[:, 0] - ta[:, :, None] * ta[:, None, :]) / la[:, None, None]
+    tbb = (tb[:, -1] * ub[..., None]).sum(axis=-2)
+    d[:, -1] += (ttb[:, -1] - tbb[:, :, None] * tbb[:, None, :]) / lb[:, None, None]
+    d[:, 0, 1, 1] = 1.0
+    d[:, -1, 1, 1] = 1.0
+    d = 0.5 * (d + np.swapaxes(d, 2, 3))
+    u = -c_m * (tb[:, :-1, :, :, None] * tb[:, 1:, :, None, :]).sum(axis=-3)
+    return d, u, m * m / G**3, r
+
+
+def _dense(d: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The reduced Hessian of :func:`_reduced_hessian` as a dense (A, 2K, 2K) matrix."""
+    n_prob, k = d.shape[:2]
+    h = -c[:, None, None, None, None] * (r[:, :, :, None, None] * r[:, None, None, :, :])
+    diag = np.arange(k)
+    i0 = np.arange(k - 1)
+    h[:, diag, :, diag, :] += np.moveaxis(d, 1, 0)
+    h[:, i0, :, i0 + 1, :] += np.moveaxis(u, 1, 0)
+    h[:, i0 + 1, :, i0, :] += np.moveaxis(np.swapaxes(u, 2, 3), 1, 0)
+    return h.reshape(n_prob, 2 * k, 2 * k)
+
+
+def _inv2(m2: np.ndarray) -> np.ndarray:
+    """Inverses of 2 x 2 matrices (..., 2, 2)."""
+    det = m2[..., 0, 0] * m2[..., 1, 1] - m2[..., 0, 1] * m2[..., 1, 0]
+    out = np.empty_like(m2)
+    out[..., 0, 0] = m2[..., 1, 1]
+    out[..., 1, 1] = m2[..., 0, 0]
+    out[..., 0, 1] = -m2[..., 0, 1]
+    out[..., 1, 0] = -m2[..., 1, 0]
+    return out / det[..., None, None]
+
+
+def _structured_solve(d: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Newton step ``x = (B - c r r^T)^-1 g`` (g (A, K, 2)), kept a descent direction.
+
+    Block-tridiagonal elimination of ``B`` (Thomas algorithm on 2 x 2 blocks,
+    right-hand sides ``g`` and ``r``) and Sherman-Morrison for the rank-one
+    term.  Where the step is not a descent direction (``x . g <= 0``, ``h``
+    indefinite) or not finite, the dense matrix is rebuilt and solved by
+    :func:`_spd_solve`.
+    """
+    n_prob, k = d.shape[:2]
+    rhs = np.stack([g, r], axis=-1)                            # (A, K, 2, 2)
+    ut = np.swapaxes(u, 2, 3)
+    dinv = np.empty_like(d)
+    y = np.empty_like(rhs)
+    with np.errstate(all="ignore"):
+        dinv[:, 0] = _inv2(d[:, 0])
+        y[:, 0] = rhs[:, 0]
+        for i in range(1, k):
+            lo = ut[:, i - 1] @ dinv[:, i - 1]
+            dinv[:, i] = _inv2(d[:, i] - lo @ u[:, i - 1])
+            y[:, i] = rhs[:, i] - lo @ y[:, i - 1]
+        z = np.empty_like(rhs)
+        z[:, -1] = dinv[:, -1] @ y[:, -1]
+        for i in range(k - 2, -1, -1):
+            z[:, i] = dinv[:, i] @ (y[:, i] - u[:, i] @ z[:, i + 1])
+        bg, br = z[..., 0].reshape(n_prob, -1), z[..., 1].reshape(n_prob, -1)
+        rf, gf = r.reshape(n_prob, -1), g.reshape(n_prob, -1)
+        coef = c * (rf * bg).sum(-1) / (1.0 - c * (rf * br).sum(-1))
+        x = bg + coef[:, None] * br
+        bad = ~((x * gf).sum(-1) > 0) | ~np.isfinite(x).all(axis=-1)
+    if bad.any():
+        x[bad] = _spd_solve(_dense(d[bad], u[bad], c[bad], r[bad]), gf[bad])
+    return x.reshape(n_prob, k, 2)
+
+
 def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarray, *, tol: float,
                       max_iter: int) -> tuple[np.ndarray, np.ndarray]:
     """Riemannian Newton for the discrete geodesic; returns nodes (A, K, 3) and converged (A,).
@@ -216,12 +312,10 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
     m = k - 1
     inv_a2 = 1.0 / (a * a)                                     # (A, 3), M = diag(inv_a2)
     lap = _path_laplacian(k)
-    eye3 = np.eye(3)
     x = _retract_all(x0, p, s, inv_a2)
     f = _ellipsoid_objective(x, p, s, m)
     conv = np.zeros(n_prob, dtype=bool)
     gave_up = np.zeros(n_prob, dtype=bool)
-    diag = np.arange(k)
     for _ in range(max_iter):
         live = np.flatnonzero(~conv & ~gave_up)
         if live.size == 0:
@@ -255,7 +349,7 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
             lam[:, j] = (a22 * b1 - a12 * b2) / det
             tb[:, j, :, 0] = unit(cross(n_, w))
             tb[:, j, :, 1] = 0.0
-        rg = np.einsum("akcb,akc->akb", tb, grad)              # reduced gradient (A, K, 2)
+        rg = (tb * grad[..., None]).sum(axis=-2)              # reduced gradient (A, K, 2)
         res = np.abs(rg).reshape(A, -1).max(axis=1)
         done = res < tol * (1.0 + (1.0 / np.sqrt(ia)).max(axis=1) / G)   # round-off grows as 1/G
         conv[live[done]] = True
@@ -266,37 +360,28 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
         xl, pl, sl, ia, A = xl[keep], pl[keep], sl[keep], ia[keep], int(keep.sum())
         lx, G, ua, la, ub, lb = lx[keep], G[keep], ua[keep], la[keep], ub[keep], lb[keep]
         lam, tb, rg = lam[keep], tb[keep], rg[keep]
-        # Hessian of F (A, K, 3, K, 3) and of the Lagrangian
-        H = (m / G)[:, None, None, None, None] * np.einsum("ij,cd->icjd", lap, eye3)[None]
-        H = H - (m * m / G**3)[:, None, None, None, None] * np.einsum("aic,ajd->aicjd", lx, lx, optimize=True)
-        H[:, 0, :, 0, :] += (eye3 - ua[:, :, None] * ua[:, None, :]) / la[:, None, None]
-        H[:, -1, :, -1, :] += (eye3 - ub[:, :, None] * ub[:, None, :]) / lb[:, None, None]
-        H[:, diag, :, diag, :] -= np.einsum("ak,ac,cd->kacd", 2.0 * lam, ia, eye3)
-        Hr = np.einsum("aicb,aicjd,ajde->aibje", tb, H, tb, optimize=True)
-        Hr[:, 0, 1, 0, 1] = 1.0                                # unused end-node directions
-        Hr[:, -1, 1, -1, 1] = 1.0
-        Hr = Hr.reshape(A, 2 * k, 2 * k)
-        Hr = 0.5 * (Hr + np.swapaxes(Hr, 1, 2))
-        step = -_spd_solve(Hr, rg.reshape(A, 2 * k)).reshape(A, k, 2)
-        dx = np.einsum("akcb,akb->akc", tb, step)
+        step = -_structured_solve(*_reduced_hessian(tb, lx, G, ua, la, ub, lb, lam, ia, m), rg)
+        dx = (tb * step[:, :, None, :]).sum(axis=-1)
         # limit steps to a fraction of the ellipsoid's smallest semi-axis
         big = np.abs(dx).max(axis=(1, 2)) / (0.25 * (1.0 / np.sqrt(ia)).min(axis=1))
         dx = dx / np.maximum(big, 1.0)[:, None, None]
         f_old = f[live]
-        alpha = np.ones(A)
+        alpha = 1.0
         accepted = np.zeros(A, dtype=bool)
         x_new = xl.copy()
         f_new = f_old.copy()
-        for _bt in range(30):
-            trial = _retract_all(xl + alpha[:, None, None] * dx, pl, sl, ia)
-            ft = _ellipsoid_objective(trial, pl, sl, m)
-            ok = ~accepted & (ft < f_old)
-            x_new[ok] = trial[ok]
-            f_new[ok] = ft[ok]
-            accepted |= ok
-            if accepted.all():
+        todo = np.arange(A)
+        for _bt in range(30):                                  # only the not yet accepted problems
+            trial = _retract_all(xl[todo] + alpha * dx[todo], pl[todo], sl[todo], ia[todo])
+            ft = _ellipsoid_objective(trial, pl[todo], sl[todo], m)
+            ok = ft < f_old[todo]
+            x_new[todo[ok]] = trial[ok]
+            f_new[todo[ok]] = ft[ok]
+            accepted[todo[ok]] = True
+            todo = todo[~ok]
+            if todo.size == 0:
                 break
-            alpha = np.where(accepted, alpha, 0.5 * alpha)
+            alpha *= 0.5
         # no decrease possible at machine precision (tiny arcs: the energy term amplifies
         # round-off by (K-1)/G): stop; converged if the residual is small
         stuck = ~accepted
