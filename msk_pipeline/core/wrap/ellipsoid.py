@@ -226,8 +226,9 @@ def _reduced_hessian(tb: np.ndarray, lx: np.ndarray, G: np.ndarray, ua: np.ndarr
     k = tb.shape[1]
     lapd = np.full(k, 2.0)
     lapd[0] = lapd[-1] = 1.0
-    ttb = (tb[..., :, None] * tb[..., None, :]).sum(axis=-3)
-    tmt = ((tb * ia[:, None, :, None])[..., :, None] * tb[..., None, :]).sum(axis=-3)
+    tbt = np.swapaxes(tb, 2, 3)
+    ttb = tbt @ tb
+    tmt = tbt @ (tb * ia[:, None, :, None])
     d = c_m * lapd[None, :, None, None] * ttb - 2.0 * lam[:, :, None, None] * tmt
     ta = (tb[:, 0] * ua[..., None]).sum(axis=-2)
     d[:, 0] += (ttb[:, 0] - ta[:, :, None] * ta[:, None, :]) / la[:, None, None]
@@ -236,7 +237,7 @@ def _reduced_hessian(tb: np.ndarray, lx: np.ndarray, G: np.ndarray, ua: np.ndarr
     d[:, 0, 1, 1] = 1.0
     d[:, -1, 1, 1] = 1.0
     d = 0.5 * (d + np.swapaxes(d, 2, 3))
-    u = -c_m * (tb[:, :-1, :, :, None] * tb[:, 1:, :, None, :]).sum(axis=-3)
+    u = -c_m * tbt[:, :-1] @ tb[:, 1:]
     return d, u, m * m / G**3, r
 
 
@@ -371,7 +372,7 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
         x_new = xl.copy()
         f_new = f_old.copy()
         todo = np.arange(A)
-        for _bt in range(30):                                  # only the not yet accepted problems
+        for _bt in range(2):                                   # only the not yet accepted problems
             trial = _retract_all(xl[todo] + alpha * dx[todo], pl[todo], sl[todo], ia[todo])
             ft = _ellipsoid_objective(trial, pl[todo], sl[todo], m)
             ok = ft < f_old[todo]
@@ -382,6 +383,20 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
             if todo.size == 0:
                 break
             alpha *= 0.5
+        if todo.size:                                          # the other 28 halvings at once, first decrease
+            alphas = alpha * 0.5 ** np.arange(28)
+            nt, na = todo.size, alphas.size
+            rep = np.repeat(todo, na)
+            trial = _retract_all(xl[rep] + np.tile(alphas, nt)[:, None, None] * dx[rep], pl[rep], sl[rep], ia[rep])
+            ft = _ellipsoid_objective(trial, pl[rep], sl[rep], m).reshape(nt, na)
+            okm = ft < f_old[todo][:, None]
+            hit = okm.any(axis=1)
+            first = np.argmax(okm, axis=1)
+            if hit.any():
+                rows = np.flatnonzero(hit) * na + first[hit]
+                x_new[todo[hit]] = trial[rows]
+                f_new[todo[hit]] = ft.reshape(-1)[rows]
+                accepted[todo[hit]] = True
         # no decrease possible at machine precision (tiny arcs: the energy term amplifies
         # round-off by (K-1)/G): stop; converged if the residual is small
         stuck = ~accepted
