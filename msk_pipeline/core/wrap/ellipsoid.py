@@ -18,12 +18,6 @@ from msk_pipeline.core.wrap.base import Wrap, chord_points, finish
 from msk_pipeline.core.wrap.sphere import wrap_sphere
 
 
-def _path_laplacian(k: int) -> np.ndarray:
-    lap = 2.0 * np.eye(k) - np.eye(k, k=1) - np.eye(k, k=-1)
-    lap[0, 0] = lap[-1, -1] = 1.0
-    return lap
-
-
 def _ellipsoid_objective(x: np.ndarray, p: np.ndarray, s: np.ndarray, m: int) -> np.ndarray:
     """F = |x0 - p| + |x_last - s| + sqrt(m sum |dx|^2) for nodes x (A, K, 3)."""
     d = np.diff(x, axis=1)
@@ -214,7 +208,7 @@ def _reduced_hessian(tb: np.ndarray, lx: np.ndarray, G: np.ndarray, ua: np.ndarr
                      m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Hessian of the Lagrangian in the tangent bases ``tb`` (A, K, 3, 2), in blocks.
 
-    ``H = (m/G) lap (x) I - (m^2/G^3) lx lx^T + (I - u u^T)/l`` on the end nodes
+    ``H = (m/G) lap (x) I (lap: the path Laplacian) - (m^2/G^3) lx lx^T + (I - u u^T)/l`` on the end nodes
     ``- 2 lam_k diag(1/a^2)`` on the diagonal.  The Laplacian is tridiagonal, so
     the reduced Hessian is ``B - c r r^T``: ``B`` block tridiagonal with 2 x 2
     blocks (diagonal ``d`` (A, K, 2, 2), upper ``u`` (A, K-1, 2, 2), lower ``u^T``)
@@ -312,7 +306,6 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
     n_prob, k, _ = x0.shape
     m = k - 1
     inv_a2 = 1.0 / (a * a)                                     # (A, 3), M = diag(inv_a2)
-    lap = _path_laplacian(k)
     x = _retract_all(x0, p, s, inv_a2)
     f = _ellipsoid_objective(x, p, s, m)
     conv = np.zeros(n_prob, dtype=bool)
@@ -323,8 +316,10 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
             break
         xl, pl, sl, ia = x[live], p[live], s[live], inv_a2[live]
         A = live.size
-        lx = np.einsum("ij,ajc->aic", lap, xl)
         dd = np.diff(xl, axis=1)
+        lx = np.zeros_like(xl)                                 # path Laplacian (1, 2, .., 2, 1; -1 beside) @ x
+        lx[:, :-1] -= dd
+        lx[:, 1:] += dd
         G = np.maximum(np.sqrt(m * np.einsum("akc,akc->a", dd, dd)), 1e-300)
         va = xl[:, 0] - pl
         la = norm(va)
