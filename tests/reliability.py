@@ -11,7 +11,6 @@ import hashlib
 import os
 from pathlib import Path
 
-import numpy as np
 import trimesh
 import yaml
 
@@ -92,13 +91,3 @@ def assert_one_line_error(result, *words: str) -> str:
     for word in words:
         assert word in errors[0], f"{word!r} not in {errors[0]!r}"
     return errors[0]
-
-
-def write_yaml(path: Path, data: dict) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    return path
-
-
-def finite_columns(df) -> bool:
-    return bool(np.isfinite(df.select_dtypes("number").to_numpy(dtype=float)).all())
