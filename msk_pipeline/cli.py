@@ -153,6 +153,7 @@ def _report_recorded(ctx: Context, run, stage) -> None:
 
 def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = True, **kwargs) -> None:
     from msk_pipeline.config.load import load_run_config
+    from msk_pipeline.io.cache import cache_key, restore, store
     from msk_pipeline.io.lock import check_wait, claim_run_folder, folder_lock
 
     t0 = time.perf_counter()
@@ -176,8 +177,19 @@ def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = Tr
                     _report_notes(run, name)
                     _report_recorded(ctx, run, stage)
                     continue
+                key = cache_key(run, stage) if stage.needs_meshes else None
+                if key is not None and not force and restore(run, stage, key) and is_fresh(run, stage):
+                    log.info("%s: from cache (%s)", name, key[:12])
+                    _report_notes(run, name)
+                    _report_recorded(ctx, run, stage)
+                    continue
                 log.debug("%s: running", name)
                 written, diag, seconds = run_stage(run, stage, **(kwargs if name == "sensitivity" else {}))
+                if key is not None:
+                    try:
+                        store(run, stage, key, written)
+                    except MskError as exc:
+                        log.warning("%s: not cached: %s", name, exc)
                 log.info("%s: wrote %d artefact(s) in %.2f s to %s", name, len(written), seconds, run.folder)
                 for path in written:
                     log.debug("  %s", path)

@@ -1,0 +1,149 @@
+"""A cache of the mesh stages' outputs, shared by every run folder under one output root.
+
+Cleaned meshes, attachments and tori depend on the subject, not on the movement.  After a
+mesh stage (``needs_meshes``) has run, the files it wrote and their manifest entries are
+stored in ``<output root>/.msk_cache/<stage>/<key>/``; a run folder in which that stage is
+stale with the same key gets them copied in instead of recomputing them.  The key
+(:func:`cache_key`) hashes the stage's name, the package version, the stage's params
+(:func:`msk_pipeline.pipeline.params_digest`), the manifest hashes of its declared inputs and
+the hashes of the subject's raw mesh files: a changed mesh, cleaning parameter, seed or
+version gives another key.  An entry is written into a temporary folder and renamed into
+place; one whose files do not have the hashes its ``entry.json`` lists is ignored (and
+replaced by the next store).  Nothing outside ``.msk_cache`` is written, except the run
+folder being restored.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from msk_pipeline import __version__
+from msk_pipeline.errors import MskError
+from msk_pipeline.io.atomic import atomic_write_bytes, atomic_write_text, sha256_bytes, sha256_file
+from msk_pipeline.io.manifest import RunFolder, config_hash
+
+CACHE_DIR = ".msk_cache"
+ENTRY = "entry.json"
+
+
+def cache_key(run, stage) -> str | None:
+    """The content hash a stage's outputs are cached under, or None (no meshes, a raw mesh missing)."""
+    from msk_pipeline.mesh.jobs import mesh_jobs
+    from msk_pipeline.pipeline import inputs_digest, params_digest
+
+    if run.subject.meshes is None:
+        return None
+    raw = {}
+    for job in mesh_jobs(run.subject.meshes):
+        path = run.subject_file(job["file"])
+        if not path.is_file():
+            return None
+        raw[job["file"]] = sha256_file(path)
+    try:
+        manifest = RunFolder(run.folder).load()["artefacts"]
+    except MskError:                             # an unreadable manifest: no cache (--force replaces it)
+        return None
+    return config_hash({"stage": stage.name, "package_version": __version__, "params": params_digest(run, stage),
+                        "declared_inputs": inputs_digest(run, stage, manifest), "raw": raw})
+
+
+def _stage_dir(run, stage) -> Path | None:
+    """``<output root>/.msk_cache/<stage>``, or None when a part of it is a symbolic link."""
+    root = run.output_root / CACHE_DIR
+    folder = root / stage.name
+    if root.is_symlink() or folder.is_symlink():
+        return None
+    return folder
+
+
+def _safe_name(name: str) -> bool:
+    parts = Path(name).parts
+    return bool(parts) and not Path(name).is_absolute() and ".." not in parts
+
+
+def _load_entry(folder: Path) -> dict[str, tuple[bytes, dict | None]] | None:
+    """name -> (bytes, manifest entry) of an intact cache entry; None if it is absent or broken."""
+    if folder.is_symlink() or not folder.is_dir():
+        return None
+    try:
+        files = json.loads((folder / ENTRY).read_text(encoding="utf-8"))["files"]
+        out = {}
+        for name, item in files.items():
+            path = folder / "files" / name
+            if not _safe_name(name) or path.is_symlink():
+                return None
+            data = path.read_bytes()
+            entry = item.get("entry")
+            if sha256_bytes(data) != item["sha256"] or (entry is not None and entry.get("sha256") != item["sha256"]):
+                return None
+            out[name] = (data, entry)
+        return out or None
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def restore(run, stage, key: str) -> bool:
+    """Copy the cached outputs of ``stage`` under ``key`` into the run folder; False if there are none.
+
+    The files are written atomically first, then the manifest gets their entries, so an
+    interrupted restore leaves a stage that is stale (its files do not match their entries).
+    """
+    folder = _stage_dir(run, stage)
+    cached = _load_entry(folder / key) if folder is not None else None
+    if cached is None:
+        return False
+    run_folder, root = RunFolder(run.folder), run.folder.resolve()
+    for name in cached:
+        parent = (run.folder / name).parent.resolve()
+        if parent != root and root not in parent.parents:
+            return False                          # a symbolic link in the run folder: recompute
+    for name, (data, _) in cached.items():
+        atomic_write_bytes(run.folder / name, data)
+    manifest = run_folder._load_for_write()
+    for name, (_, entry) in cached.items():
+        if entry is not None:
+            manifest["artefacts"][name] = entry
+    run_folder._save(manifest)
+    return True
+
+
+def store(run, stage, key: str, written: list) -> None:
+    """Put the files ``stage`` wrote (and their manifest entries) into the cache under ``key``.
+
+    Written into a temporary folder beside the entry, then renamed into place (replacing a
+    broken entry).  A file whose bytes no longer match its manifest entry is not stored.
+    """
+    folder = _stage_dir(run, stage)
+    if folder is None or not written:
+        return
+    manifest = RunFolder(run.folder).load()["artefacts"]
+    files = {}
+    tmp, placed = None, False
+    try:
+        for path in written:
+            name = os.path.relpath(Path(path).resolve(), run.folder)
+            data = Path(path).read_bytes()
+            entry = manifest.get(name)
+            if not _safe_name(name) or (entry is not None and entry.get("sha256") != sha256_bytes(data)):
+                return
+            files[name] = (data, entry)
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".tmp-", dir=folder))
+        for name, (data, _) in files.items():
+            atomic_write_bytes(tmp / "files" / name, data)
+        listing = {name: {"sha256": sha256_bytes(data), "entry": entry} for name, (data, entry) in files.items()}
+        atomic_write_text(tmp / ENTRY, json.dumps({"key": key, "files": listing}, indent=1, sort_keys=True) + "\n")
+        final = folder / key
+        if final.is_dir() and not final.is_symlink():
+            shutil.rmtree(final)
+        os.rename(tmp, final)
+        placed = True
+    except OSError as exc:
+        raise MskError(f"cannot write the stage cache ({exc.strerror or exc})", file=str(folder / key)) from exc
+    finally:
+        if tmp is not None and not placed:
+            shutil.rmtree(tmp, ignore_errors=True)
