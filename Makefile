@@ -66,4 +66,4 @@ reproduce: $(STAMP) $(SYNTH)
 	$(BIN)/python scripts/make_reproduction.py
 
 clean:
-	rm -rf data/processed/*/ reports/*/ data/raw/synthetic_shoulder
+	rm -rf data/processed/*/ data/processed/.msk_cache reports/*/ data/raw/synthetic_shoulder
