@@ -71,6 +71,26 @@ def test_penetration_of_a_moving_sphere_bone():
     assert np.allclose(fixed["inside_length_mm"], fixed["inside_length_mm"].iloc[0])
 
 
+def test_penetration_by_frame_chunks_is_the_whole_answer(monkeypatch):
+    # 20 frames of a line growing and sweeping through a sphere: the pieces per segment are those of the
+    # longest segment over all frames, so checking 1, 8 or all frames at a time gives the same table
+    from msk_pipeline.validation import anatomy
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.02)
+    kin = movement_kinematics("abduction", stop_deg=95, step_deg=5)
+    grow = np.linspace(0.5, 2.0, kin.n_frames)[:, None, None, None]
+    line = np.array([[[-0.03, 0.0, 0.004], [0.0, 0.002, 0.0], [0.03, -0.01, 0.004]],
+                     [[0.0, -0.04, 0.0], [0.0, 0.0, 0.019], [0.0, 0.04, 0.0]]])
+    pts = line[None] * grow
+    tables = []
+    for chunk in (1, 8, kin.n_frames):
+        monkeypatch.setattr(anatomy, "FRAME_CHUNK", chunk)
+        tables.append(bone_penetration(pts, kin.rotation, {"humerus": sphere, "scapula": sphere},
+                                       line_ids=["A", "B"], angles_deg=kin.angles_deg, spacing=1e-3))
+    assert (tables[0]["inside_length_mm"] > 0).any() and (tables[0]["inside_length_mm"] == 0).any()
+    for t in tables[1:]:
+        assert t.equals(tables[0])
+
+
 def test_attachment_distance_and_region():
     sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.02)
     pts = np.array([[0.0, 0.025, 0.0], [0.0, 0.0, 0.01]])

@@ -22,6 +22,9 @@ import trimesh
 
 from msk_pipeline.core.model import A_REST
 
+#: frames checked at once by :func:`bone_penetration` (bounds its memory, not its answer)
+FRAME_CHUNK = 8
+
 
 def sample_polyline(points: np.ndarray, spacing: float = 5e-4) -> tuple[np.ndarray, np.ndarray]:
     """Dense samples of polylines ``points`` (..., K, 3) and the length each one carries.
@@ -37,9 +40,19 @@ def sample_polyline(points: np.ndarray, spacing: float = 5e-4) -> tuple[np.ndarr
     ((40, 3), 0.03)
     """
     p = np.asarray(points, dtype=float)
+    return _sample(p, _pieces(p, spacing))
+
+
+def _pieces(p: np.ndarray, spacing: float) -> int:
+    """Pieces per segment: enough for the longest segment of all polylines ``p`` to have pieces <= ``spacing``."""
+    seg_len = np.linalg.norm(np.diff(p, axis=-2), axis=-1)
+    return max(int(np.ceil(seg_len.max() / spacing)) if seg_len.size else 1, 1)
+
+
+def _sample(p: np.ndarray, sub: int) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoints of ``sub`` equal pieces of every segment of polylines ``p`` and their lengths."""
     seg = np.diff(p, axis=-2)                                        # (..., K-1, 3)
     seg_len = np.linalg.norm(seg, axis=-1)
-    sub = max(int(np.ceil(seg_len.max() / spacing)) if seg_len.size else 1, 1)
     t = (np.arange(sub) + 0.5) / sub
     samples = p[..., :-1, None, :] + seg[..., :, None, :] * t[:, None]
     weights = np.broadcast_to((seg_len / sub)[..., None], samples.shape[:-1])
@@ -103,27 +116,35 @@ def bone_penetration(points: np.ndarray, rotation: np.ndarray, bones: dict, *, l
     """
     pts = np.asarray(points, dtype=float)
     rot = np.asarray(rotation, dtype=float)
-    samples, weights = sample_polyline(pts, spacing)                  # (F, n, M, 3), (F, n, M)
-    n_f, n_l, n_m = weights.shape
+    sub = _pieces(pts, spacing)                   # the same pieces for all frames, whatever the chunking
+    n_f, n_l = pts.shape[:2]
     cols = ["frame"] + (["angle_deg"] if angles_deg is not None else []) + \
         ["line_id", "bone", "inside_length_mm", "max_depth_mm"]
     index = {"frame": np.repeat(np.arange(n_f), n_l), "line_id": [line_ids[i] for i in range(n_l)] * n_f}
     if angles_deg is not None:
         index["angle_deg"] = np.repeat(np.asarray(angles_deg, dtype=float), n_l)
+    inside_len = {name: np.zeros((n_f, n_l)) for name in bones}
+    max_depth = {name: np.zeros((n_f, n_l)) for name in bones}
+    for f0 in range(0, n_f, FRAME_CHUNK):        # a few frames at a time: memory flat in the number of frames
+        fs = slice(f0, min(f0 + FRAME_CHUNK, n_f))
+        samples, weights = _sample(pts[fs], sub)                      # (f, n, M, 3), (f, n, M)
+        shape = weights.shape
+        for name, mesh in bones.items():
+            if name == humerus:   # p_rest = A_REST R^T p
+                local = np.einsum("ij,fkj,fnmk->fnmi", A_REST, rot[fs], samples, optimize=True)
+            else:
+                local = samples
+            flat = local.reshape(-1, 3)
+            ins = _inside(mesh, flat)
+            depth = np.zeros(len(flat))
+            if ins.any():
+                depth[ins] = _distance(mesh, flat[ins])
+            inside_len[name][fs] = (weights * ins.reshape(shape)).sum(axis=-1)
+            max_depth[name][fs] = depth.reshape(shape).max(axis=-1)
     tables = []
-    for name, mesh in bones.items():
-        if name == humerus:   # p_rest = A_REST R^T p
-            local = np.einsum("ij,fkj,fnmk->fnmi", A_REST, rot, samples, optimize=True)
-        else:
-            local = samples
-        flat = local.reshape(-1, 3)
-        ins = _inside(mesh, flat)
-        depth = np.zeros(len(flat))
-        if ins.any():
-            depth[ins] = _distance(mesh, flat[ins])
-        inside = ins.reshape(n_f, n_l, n_m)
-        table = dict(index, bone=name, inside_length_mm=(weights * inside).sum(axis=-1).ravel() * 1e3,
-                     max_depth_mm=depth.reshape(n_f, n_l, n_m).max(axis=-1).ravel() * 1e3)
+    for name in bones:
+        table = dict(index, bone=name, inside_length_mm=inside_len[name].ravel() * 1e3,
+                     max_depth_mm=max_depth[name].ravel() * 1e3)
         tables.append(pd.DataFrame({c: table[c] for c in cols}))
     if not tables:
         return pd.DataFrame([], columns=cols)

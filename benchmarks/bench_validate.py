@@ -1,0 +1,57 @@
+"""Wall time and peak memory of `msk validate` on a temp copy of the bundled subject, at 91 and 151 frames.
+
+Writes the synthetic subject (scripts/make_synthetic_subject.py) into a temp folder mirroring the
+repository (configs/ beside data/raw/), runs `msk run` once per frame count (abduction 0-90 deg in
+steps of 1 and 0.6 deg) and then times one more `msk validate` in a fresh process, whose peak
+resident memory it reads with resource.getrusage.  Takes a few minutes.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _common import bench
+
+ROOT = Path(__file__).resolve().parents[1]
+VALIDATE = """
+import resource, sys, time
+from msk_pipeline.config.load import load_run_config
+from msk_pipeline.stages.validate import run_validate
+run = load_run_config(sys.argv[1])
+t0 = time.perf_counter()
+run_validate(run)
+print(time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+
+
+def _python(*args: str, cwd: Path) -> str:
+    env = {"PYTHONPATH": str(ROOT), "PATH": str(Path(sys.executable).parent)}
+    return subprocess.run([sys.executable, *args], cwd=cwd, env=env, check=True, capture_output=True,
+                          text=True).stdout
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp)
+        _python(str(ROOT / "scripts" / "make_synthetic_subject.py"), "--out",
+                str(base / "data" / "raw" / "synthetic_shoulder"), cwd=base)
+        for frames, step in ((91, "1"), (151, "0.6")):
+            configs = base / f"f{frames}" / "configs"
+            shutil.copytree(ROOT / "configs", configs)
+            shutil.copytree(base / "data" / "raw", configs.parent / "data" / "raw")
+            config = configs / "abduction.yaml"
+            config.write_text(config.read_text().replace("step_deg: 1,", f"step_deg: {step},"))
+            _python("-m", "msk_pipeline.cli", "run", str(config), cwd=configs.parent)
+            seconds, peak_mb = map(float, _python("-c", VALIDATE, str(config), cwd=configs.parent).split())
+            bench(f"validate_bundled_{frames}_s", seconds, "s")
+            bench(f"validate_peak_mb_{frames}", peak_mb, "MB")
+
+
+if __name__ == "__main__":
+    main()
