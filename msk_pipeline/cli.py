@@ -153,8 +153,9 @@ def _report_recorded(ctx: Context, run, stage) -> None:
 
 def _execute(ctx: Context, config: str, stage_names: list[str], force: bool = True, **kwargs) -> None:
     from msk_pipeline.config.load import load_run_config
-    from msk_pipeline.io.cache import cache_key, restore, store
+    from msk_pipeline.io.cache import restore, store
     from msk_pipeline.io.lock import check_wait, claim_run_folder, folder_lock
+    from msk_pipeline.pipeline import cache_key
 
     t0 = time.perf_counter()
     check_wait(ctx.wait)

@@ -103,6 +103,28 @@ def inputs_digest(run: Run, stage: Stage, manifest: dict) -> dict[str, str | Non
     return {name: (manifest.get(name) or {}).get("sha256") for name in stage.inputs}
 
 
+def cache_key(run: Run, stage: Stage) -> str | None:
+    """The content hash a mesh stage's outputs are cached under (:mod:`msk_pipeline.io.cache`), or
+    None (no meshes, a raw mesh missing, an unreadable manifest)."""
+    from msk_pipeline import __version__
+    from msk_pipeline.mesh.jobs import mesh_jobs
+
+    if run.subject.meshes is None:
+        return None
+    raw = {}
+    for job in mesh_jobs(run.subject.meshes):
+        path = run.subject_file(job["file"])
+        if not path.is_file():
+            return None
+        raw[job["file"]] = sha256_file(path)
+    try:
+        manifest = RunFolder(run.folder).load()["artefacts"]
+    except MskError:                             # an unreadable manifest: no cache (--force replaces it)
+        return None
+    return config_hash({"stage": stage.name, "package_version": __version__, "params": params_digest(run, stage),
+                        "declared_inputs": inputs_digest(run, stage, manifest), "raw": raw})
+
+
 def _written_name(run: Run, path) -> str:
     """How a file a stage wrote is named in the manifest: relative to the run folder."""
     return os.path.relpath(Path(path).resolve(), run.folder)

@@ -12,9 +12,8 @@ import yaml
 
 from msk_pipeline.cli import Context, _execute
 from msk_pipeline.config import load_run_config
-from msk_pipeline.io import cache
 from msk_pipeline.io.meshes import mesh_bytes
-from msk_pipeline.pipeline import STAGE_BY_NAME, is_fresh
+from msk_pipeline.pipeline import STAGE_BY_NAME, cache_key, is_fresh
 from msk_pipeline.stages import clean_mesh as clean_stage
 from tests.reliability import capsule, capsule_run
 
@@ -71,9 +70,9 @@ def test_a_second_run_folder_gets_clean_mesh_from_the_cache(tmp_path, monkeypatc
     monkeypatch.setattr(clean_stage, "clean_mesh", refuse)
     log = _clean(second)
     run_a, run_b = load_run_config(first), load_run_config(second)
-    key = cache.cache_key(run_b, CLEAN)
+    key = cache_key(run_b, CLEAN)
     assert f"clean-mesh: from cache ({key[:12]})" in log
-    assert key == cache.cache_key(run_a, CLEAN)
+    assert key == cache_key(run_a, CLEAN)
     a, b = _outputs(run_a.folder), _outputs(run_b.folder)
     assert len(a) > 2 and a == b
     ma = json.loads((run_a.folder / "manifest.json").read_text())["artefacts"]
@@ -89,7 +88,7 @@ def test_an_edited_raw_mesh_parameter_or_seed_misses_the_cache(tmp_path, calls, 
     _clean(first)
     assert calls["n"] > 0
     calls["n"] = 0
-    before = cache.cache_key(load_run_config(first), CLEAN)
+    before = cache_key(load_run_config(first), CLEAN)
     subject = tmp_path / "subject" / "subject.yaml"
     extra = {}
     if change == "raw_mesh":
@@ -101,7 +100,7 @@ def test_an_edited_raw_mesh_parameter_or_seed_misses_the_cache(tmp_path, calls, 
     else:
         extra = {"seed": 7}
     second = _second_run(tmp_path, **extra)
-    assert cache.cache_key(load_run_config(second), CLEAN) != before
+    assert cache_key(load_run_config(second), CLEAN) != before
     log = _clean(second)
     assert "from cache" not in log and calls["n"] > 0
     assert is_fresh(load_run_config(second), CLEAN)
@@ -111,7 +110,7 @@ def test_a_corrupted_cache_file_is_ignored_and_rewritten(tmp_path, calls):
     first = capsule_run(tmp_path)
     _clean(first)
     run_a = load_run_config(first)
-    key = cache.cache_key(run_a, CLEAN)
+    key = cache_key(run_a, CLEAN)
     report = run_a.output_root / ".msk_cache" / "clean-mesh" / key / "files" / "mesh_report.csv"
     report.write_bytes(report.read_bytes() + b"0,0\n")
     calls["n"] = 0

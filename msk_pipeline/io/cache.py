@@ -4,9 +4,9 @@ Cleaned meshes, attachments and tori depend on the subject, not on the movement.
 mesh stage (``needs_meshes``) has run, the files it wrote and their manifest entries are
 stored in ``<output root>/.msk_cache/<stage>/<key>/``; a run folder in which that stage is
 stale with the same key gets them copied in instead of recomputing them.  The key
-(:func:`cache_key`) hashes the stage's name, the package version, the stage's params
-(:func:`msk_pipeline.pipeline.params_digest`), the manifest hashes of its declared inputs and
-the hashes of the subject's raw mesh files: a changed mesh, cleaning parameter, seed or
+(:func:`msk_pipeline.pipeline.cache_key`) hashes the stage's name, the package version, the
+stage's params (:func:`msk_pipeline.pipeline.params_digest`), the manifest hashes of its
+declared inputs and the hashes of the subject's raw mesh files: a changed mesh, cleaning parameter, seed or
 version gives another key.  An entry is written into a temporary folder and renamed into
 place; one whose files do not have the hashes its ``entry.json`` lists is ignored (and
 replaced by the next store).  Nothing outside ``.msk_cache`` is written, except the run
@@ -21,34 +21,12 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from msk_pipeline import __version__
 from msk_pipeline.errors import MskError
-from msk_pipeline.io.atomic import atomic_write_bytes, atomic_write_text, sha256_bytes, sha256_file
-from msk_pipeline.io.manifest import RunFolder, config_hash
+from msk_pipeline.io.atomic import atomic_write_bytes, atomic_write_text, sha256_bytes
+from msk_pipeline.io.manifest import RunFolder
 
 CACHE_DIR = ".msk_cache"
 ENTRY = "entry.json"
-
-
-def cache_key(run, stage) -> str | None:
-    """The content hash a stage's outputs are cached under, or None (no meshes, a raw mesh missing)."""
-    from msk_pipeline.mesh.jobs import mesh_jobs
-    from msk_pipeline.pipeline import inputs_digest, params_digest
-
-    if run.subject.meshes is None:
-        return None
-    raw = {}
-    for job in mesh_jobs(run.subject.meshes):
-        path = run.subject_file(job["file"])
-        if not path.is_file():
-            return None
-        raw[job["file"]] = sha256_file(path)
-    try:
-        manifest = RunFolder(run.folder).load()["artefacts"]
-    except MskError:                             # an unreadable manifest: no cache (--force replaces it)
-        return None
-    return config_hash({"stage": stage.name, "package_version": __version__, "params": params_digest(run, stage),
-                        "declared_inputs": inputs_digest(run, stage, manifest), "raw": raw})
 
 
 def _stage_dir(run, stage) -> Path | None:
