@@ -13,6 +13,7 @@ from msk_pipeline.config.load import Run
 from msk_pipeline.errors import ConfigError, Diagnostics, MskError
 from msk_pipeline.io.atomic import sha256_file
 from msk_pipeline.io.manifest import RunFolder, config_hash
+from msk_pipeline.model.build import FRONT_END_FILES
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,7 @@ class Stage:
         return getattr(importlib.import_module(f"msk_pipeline.stages.{self.module}"), self.function)
 
 
-FRONT_END = ("attachments.csv", "tori.csv", "pcsa.csv", "bone_ellipse.csv", "frames.csv")
+FRONT_END = tuple(FRONT_END_FILES)
 SIMULATION = ("paths.npz", "lengths.csv", "simulation.npz", "simulation.csv", "moments.csv",
               "derived_parameters.csv", "diagnostics.csv", "crossings.csv", "plausibility.csv")
 GEOMETRY = ("subject.meshes", "subject.side", "subject.muscles", "seed")

@@ -23,6 +23,7 @@ over its torus plane, independently of :mod:`msk_pipeline.core.crossings`.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,7 +110,7 @@ def _bundled_model(thesis_model):
         out = tempfile.mkdtemp()
         subprocess.run([sys.executable, str(ROOT / "scripts" / "make_synthetic_subject.py"), "--out", out],
                        check=True, capture_output=True)
-        path = __import__("pathlib").Path(out) / "ground_truth.json"
+        path = Path(out) / "ground_truth.json"
     truth = json.loads(path.read_text())
     lines = [truth["lines"][lid] for lid in thesis_model.line_ids]
     origin = np.array([ln["origin_global_mm"] for ln in lines]) * 1e-3

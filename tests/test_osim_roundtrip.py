@@ -345,7 +345,7 @@ def test_bundled_subject_exports_load_with_meshes(bundled_runs, tmp_path, run_na
     from msk_pipeline.stages.export_osim import export_run
 
     run = bundled_runs[run_name]
-    files, fit, _, _, _ = export_run(run)
+    files, fit, _, _ = export_run(run)
     for name, data in files.items():
         (tmp_path / name).write_bytes(data)
     assert {"humerus.stl", "scapula.stl", "clavicle.stl"} <= set(files)

@@ -26,6 +26,11 @@ from msk_pipeline.errors import ArtefactError, ConfigError
 MM = 1e-3
 
 
+#: The tables of a mesh subject that the front-end stages write -> the stage that writes each.
+FRONT_END_FILES = {"attachments.csv": "attachments", "tori.csv": "tori", "pcsa.csv": "attachments",
+                   "bone_ellipse.csv": "tori", "frames.csv": "attachments"}
+
+
 @dataclass(frozen=True)
 class FrontEnd:
     """The tables of a mesh subject made by the ``attachments`` and ``tori`` stages."""

@@ -30,7 +30,6 @@ import numpy as np
 import pandas as pd
 
 from msk_pipeline.config.load import Run
-from msk_pipeline.errors import Diagnostics
 from msk_pipeline.export.bundle import export_files, stl_bytes
 from msk_pipeline.export.torus_fit import FIT_ORDERS, MARGIN_DEG, OFF_ORDER
 from msk_pipeline.io.atomic import atomic_write_bytes, sha256_bytes
@@ -74,8 +73,8 @@ def _mesh_files(run: Run, folder: RunFolder) -> tuple[dict, dict, dict]:
     return by_body, files, inputs
 
 
-def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, dict, Diagnostics]:
-    """Everything ``export-osim`` writes, in memory: (files, fit table, file table, inputs, diagnostics)."""
+def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, dict]:
+    """Everything ``export-osim`` writes, in memory: (files, fit table, file table, inputs)."""
     folder = RunFolder(run.folder)
     sim = folder.read_npz("simulation.npz", expect_stage="simulate")
     folder.read_bytes("moments.csv", expect_stage="simulate")
@@ -90,7 +89,7 @@ def export_run(run: Run) -> tuple[dict[str, bytes], pd.DataFrame, pd.DataFrame, 
     exported, fit_rows = export_files(run, model_of(run), kinematics_of(run), sim, meshes)
     files = dict(sorted({**files, **exported}.items()))
     table = pd.DataFrame([{"file": f, "bytes": len(b), "sha256": sha256_bytes(b)} for f, b in files.items()])
-    return files, pd.DataFrame(fit_rows), table, inputs, Diagnostics()
+    return files, pd.DataFrame(fit_rows), table, inputs
 
 
 def stage_config_hash(run: Run) -> str:
@@ -100,8 +99,8 @@ def stage_config_hash(run: Run) -> str:
                         "off_order": OFF_ORDER})
 
 
-def run_export_osim(run: Run) -> tuple[list, Diagnostics]:
-    files, fit, table, inputs, diag = export_run(run)
+def run_export_osim(run: Run) -> list[Path]:
+    files, fit, table, inputs = export_run(run)
     out = export_folder(run)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -113,5 +112,5 @@ def run_export_osim(run: Run) -> tuple[list, Diagnostics]:
     table = table.assign(folder=str(Path("exports") / run.config.name))
     written.append(folder.write_csv("osim_fit.csv", fit, **kw))
     written.append(folder.write_csv("osim_export.csv", table, **kw))
-    return written, diag
+    return written
 

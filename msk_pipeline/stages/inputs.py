@@ -12,11 +12,7 @@ from pathlib import Path
 from msk_pipeline.config.load import Run
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.io.manifest import RunFolder
-from msk_pipeline.model.build import FrontEnd, build_model
-
-#: artefact -> the stage that writes it
-FRONT_END_FILES = {"attachments.csv": "attachments", "tori.csv": "tori", "pcsa.csv": "attachments",
-                   "bone_ellipse.csv": "tori", "frames.csv": "attachments"}
+from msk_pipeline.model.build import FRONT_END_FILES, FrontEnd, build_model
 
 
 def read_front_end(folder: str | Path) -> FrontEnd:

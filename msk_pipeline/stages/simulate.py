@@ -11,9 +11,10 @@ from __future__ import annotations
 from msk_pipeline.config.load import Run
 from msk_pipeline.errors import Diagnostics
 from msk_pipeline.io.manifest import RunFolder, config_hash
+from msk_pipeline.model.build import FRONT_END_FILES
 from msk_pipeline.model.simulation import simulate_model
 from msk_pipeline.model.tables import simulation_tables
-from msk_pipeline.stages.inputs import FRONT_END_FILES, model_of
+from msk_pipeline.stages.inputs import model_of
 
 STAGE = "simulate"
 
