@@ -11,6 +11,7 @@ from dataclasses import fields
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg.lapack import dgbsv
 
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.vectors import cross, norm, perpendicular, unit
@@ -73,7 +74,7 @@ def wrap_ellipsoid(p: ArrayLike, s: ArrayLike, semi_axes: ArrayLike, *, arc_poin
     p, s = np.broadcast_to(p, shape).reshape(-1, 3), np.broadcast_to(s, shape).reshape(-1, 3)
     a = a.reshape(-1, 3)
     # affine image: unit sphere
-    sph = wrap_sphere(p / a, s / a, 1.0, arc_points=nodes)
+    sph = wrap_sphere(p / a, s / a, 1.0, arc_points=2)
     active = sph.active.copy()
     flags = sph.flags & ~PathFlag.LIFT_OFF
     # tiny arcs (chord grazing the surface, image arc < 1e-3 rad): straight; the length differs
@@ -91,44 +92,8 @@ def wrap_ellipsoid(p: ArrayLike, s: ArrayLike, semi_axes: ArrayLike, *, arc_poin
     idx = np.flatnonzero(active)
     if idx.size:
         m = nodes - 1
-        x, conv = _ellipsoid_newton(p[idx], s[idx], a[idx], sph.arc_points[idx] * a[idx, None, :],
-                                    tol=tol, max_iter=max_iter)
-        # attachments nearly opposite (in the sphere image): several geodesics compete; start
-        # also from the wraps around unit spheres shifted across the P-S line, keep the shortest
-        pu, su = p[idx] / a[idx], s[idx] / a[idx]
-        cosang = (pu * su).sum(-1) / (norm(pu) * norm(su))
-        near = np.flatnonzero(cosang < np.cos(np.radians(150.0)))
-        if near.size:
-            f_best = _ellipsoid_objective(x[near], p[idx][near], s[idx][near], m)
-            f_best = np.where(conv[near], f_best, np.inf)
-            axis_ps = unit(su[near] - pu[near])
-            e1 = perpendicular(axis_ps)
-            e2 = cross(axis_ps, e1)
-            # the four starts in one batch (one Newton run), compared in order afterwards
-            starts = []
-            for off in (0.35 * e1, -0.35 * e1, 0.35 * e2, -0.35 * e2):
-                alt = wrap_sphere(pu[near] - off, su[near] - off, 1.0, arc_points=nodes)
-                ok = alt.active
-                if ok.any():
-                    sel = near[ok]
-                    starts.append((ok, sel, (alt.arc_points[ok] + off[ok][:, None, :]) * a[idx][sel][:, None, :]))
-            if starts:
-                sel_all = np.concatenate([st[1] for st in starts])
-                xs, cs = _ellipsoid_newton(p[idx][sel_all], s[idx][sel_all], a[idx][sel_all],
-                                           np.concatenate([st[2] for st in starts]), tol=tol, max_iter=max_iter)
-                fs = np.where(cs, _ellipsoid_objective(xs, p[idx][sel_all], s[idx][sel_all], m), np.inf)
-                pos = 0
-                for ok, sel, _x0 in starts:
-                    xk, fk = xs[pos:pos + sel.size], fs[pos:pos + sel.size]
-                    pos += sel.size
-                    better = fk < f_best[ok] - 1e-15
-                    if better.any():
-                        x[sel[better]] = xk[better]
-                        conv[sel[better]] = True
-                        tmp = f_best[ok]
-                        tmp[better] = fk[better]
-                        f_best[ok] = tmp
-            flags[idx[near]] |= PathFlag.AMBIGUOUS
+        x, conv, near = _geodesics(p[idx], s[idx], a[idx], nodes, tol=tol, max_iter=max_iter)
+        flags[idx[near]] |= PathFlag.AMBIGUOUS
         d = np.diff(x, axis=1)
         g_len = np.sqrt(m * np.einsum("akc,akc->a", d, d))
         length[idx] = (np.linalg.norm(x[:, 0] - p[idx], axis=-1) + np.linalg.norm(x[:, -1] - s[idx], axis=-1)
@@ -139,22 +104,135 @@ def wrap_ellipsoid(p: ArrayLike, s: ArrayLike, semi_axes: ArrayLike, *, arc_poin
         tan_q[idx] = -unit(d[:, 0])
         tan_t[idx] = unit(d[:, -1])
         # resample the nodes to arc_points (equal spacing), back on the surface
-        u = np.linspace(0.0, nodes - 1.0, arc_points)
-        j0 = np.minimum(np.floor(u).astype(int), nodes - 2)
-        w = (u - j0)[:, None]
-        res = x[:, j0] * (1 - w) + x[:, j0 + 1] * w
-        arc_pts[idx] = _retract(res, 1.0 / (a[idx, None, :] ** 2))
+        arc_pts[idx] = _retract(_resample(x, arc_points), 1.0 / (a[idx, None, :] ** 2))
         flags[idx] |= np.where(conv, 0, PathFlag.NOT_CONVERGED)
     out = finish(p, s, length, arc, q, t, arc_pts, active, flags, tan_q, tan_t)
     return Wrap(**{f.name: getattr(out, f.name).reshape(lead + getattr(out, f.name).shape[1:])
                    for f in fields(Wrap)})
 
 
-def _tangent_basis(nrm: np.ndarray) -> np.ndarray:
-    """(..., 3, 2) orthonormal tangent vectors for unit normals (..., 3)."""
-    t1 = perpendicular(nrm)
-    t2 = np.cross(nrm, t1)
-    return np.stack([t1, t2], axis=-1)
+#: Coarse level: (K-1) / COARSE segments, at least 4 (see :func:`_geodesics`).
+COARSE = 4
+COARSE_TOL = 1e-8
+SNAP = 0.1
+CUBIC = True
+
+
+def _resample(x: np.ndarray, k: int, *, cubic: bool = False) -> np.ndarray:
+    """Polylines x (A, K, 3) resampled at k equally spaced parameters (A, k, 3).
+
+    Linear, or cubic (Catmull-Rom through the nodes, ends extrapolated linearly).
+    """
+    n = x.shape[1]
+    u = np.linspace(0.0, n - 1.0, k)
+    j0 = np.minimum(np.floor(u).astype(int), n - 2)
+    t = u - j0
+    if not cubic:
+        w = np.zeros((k, n))
+        w[np.arange(k), j0] = 1.0 - t
+        w[np.arange(k), j0 + 1] += t
+    else:
+        # Catmull-Rom weights of nodes j0-1 .. j0+2; ghost nodes x_-1 = 2 x_0 - x_1, x_n = 2 x_n-1 - x_n-2
+        t2, t3 = t * t, t * t * t
+        cw = 0.5 * np.stack([-t3 + 2 * t2 - t, 3 * t3 - 5 * t2 + 2, -3 * t3 + 4 * t2 + t, t3 - t2], axis=1)
+        w = np.zeros((k, n + 2))
+        for i in range(4):
+            np.add.at(w, (np.arange(k), j0 + i), cw[:, i])
+        w[:, 1] += 2.0 * w[:, 0]
+        w[:, 2] -= w[:, 0]
+        w[:, n] += 2.0 * w[:, n + 1]
+        w[:, n - 1] -= w[:, n + 1]
+        w = w[:, 1:n + 1]
+    return np.einsum("kn,anc->akc", w, x)
+
+
+def _starts(pu: np.ndarray, su: np.ndarray, a: np.ndarray, near: np.ndarray,
+            k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Start polylines of k nodes: the problem of each start (S,) and its nodes (S, k, 3), in order.
+
+    First the sphere solution of every affine image (``pu``, ``su``: unit-sphere images of
+    the attachments), then for the problems ``near`` the wraps around unit spheres shifted
+    across the P-S line (four directions), mapped back.
+    """
+    owner = [np.arange(len(pu))]
+    x0 = [wrap_sphere(pu, su, 1.0, arc_points=k).arc_points * a[:, None, :]]
+    if near.size:
+        axis_ps = unit(su[near] - pu[near])
+        e1 = perpendicular(axis_ps)
+        e2 = cross(axis_ps, e1)
+        for off in (0.35 * e1, -0.35 * e1, 0.35 * e2, -0.35 * e2):
+            alt = wrap_sphere(pu[near] - off, su[near] - off, 1.0, arc_points=k)
+            ok = alt.active
+            owner.append(near[ok])
+            x0.append((alt.arc_points[ok] + off[ok][:, None, :]) * a[near[ok]][:, None, :])
+    return np.concatenate(owner), np.concatenate(x0)
+
+
+def _first_best(owner: np.ndarray, f: np.ndarray, n: int) -> np.ndarray:
+    """Per problem, the index of its start with the least ``f``; a later one only if shorter by > 1e-15."""
+    order = np.argsort(owner, kind="stable")
+    own = owner[order]
+    first = np.searchsorted(own, np.arange(n))
+    rank = np.arange(own.size) - first[own]
+    best = order[first]
+    for r in range(1, int(rank.max()) + 1 if rank.size else 1):
+        cand = order[rank == r]
+        better = f[cand] < f[best[owner[cand]]] - 1e-15
+        best[owner[cand[better]]] = cand[better]
+    return best
+
+
+def _chord_error(x: np.ndarray) -> np.ndarray:
+    """Twice the estimated shortfall of the polylines x (A, K, 3) against the curves they sample.
+
+    A chord ``h`` of a curve of curvature ``kappa`` is short by ``h^3 kappa^2 / 24`` and
+    the polyline turns by ``kappa h`` at a node: ``sum h theta^2 / 24``, doubled.
+    """
+    d = np.diff(x, axis=1)
+    h = norm(d)
+    u = d / h[..., None]
+    theta2 = ((u[:, 1:] - u[:, :-1]) ** 2).sum(-1)
+    return (0.5 * (h[:, 1:] + h[:, :-1]) * theta2).sum(-1) / 12.0
+
+
+def _geodesics(p: np.ndarray, s: np.ndarray, a: np.ndarray, nodes: int, *, tol: float,
+               max_iter: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete geodesics of ``nodes`` nodes (A, nodes, 3) of active wraps, converged (A,), near (A,).
+
+    Coarse to fine: every start is first solved with ``(nodes-1)/COARSE`` segments (at
+    least 4), where a Newton iteration is cheap; per problem the starts whose coarse
+    length is within the two chord errors (:func:`_chord_error`) of the best and whose
+    nodes differ from it are kept, resampled to ``nodes`` and solved again; the least
+    fine length wins (:func:`_first_best`).
+    """
+    n = p.shape[0]
+    pu, su = p / a, s / a
+    cosang = (pu * su).sum(-1) / (norm(pu) * norm(su))
+    near = cosang < np.cos(np.radians(150.0))
+    kc = max(5, (nodes - 1) // COARSE + 1)
+    owner, x0 = _starts(pu, su, a, np.flatnonzero(near), min(kc, nodes))
+    if kc < nodes:
+        xc, cc = _ellipsoid_newton(p, s, a, x0[:n], tol=COARSE_TOL, max_iter=max_iter)
+        if owner.size > n:
+            alt = owner[n:]
+            xa, ca = _ellipsoid_newton(p[alt], s[alt], a[alt], x0[n:], tol=COARSE_TOL, max_iter=max_iter,
+                                       ref=np.where(cc[alt, None, None], xc[alt], np.nan))
+            xc, cc = np.concatenate([xc, xa]), np.concatenate([cc, ca])
+        fc = np.where(cc, _ellipsoid_objective(xc, p[owner], s[owner], kc - 1), np.inf)
+        err = _chord_error(xc)
+        best = _first_best(owner, fc, n)
+        bo = best[owner]
+        same = np.abs(xc - xc[bo]).max(axis=(1, 2)) < 1e-6 * a[owner].max(axis=1)
+        keep = (np.arange(owner.size) == bo) | ((fc <= fc[bo] + err[bo] + err) & ~same)
+        owner, x0 = owner[keep], _resample(xc[keep], nodes, cubic=CUBIC)
+    x, conv = _ellipsoid_newton(p[owner], s[owner], a[owner], x0, tol=tol, max_iter=max_iter)
+    f = np.where(conv, _ellipsoid_objective(x, p[owner], s[owner], nodes - 1), np.inf)
+    best = _first_best(owner, f, n)
+    return x[best], conv[best], near
+
+
+def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.einsum("...c,...c->...", u, v)
 
 
 def _spd_solve(h: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -203,98 +281,81 @@ def _retract_all(x: np.ndarray, p: np.ndarray, s: np.ndarray, inv_a2: np.ndarray
     return out
 
 
-def _reduced_hessian(tb: np.ndarray, lx: np.ndarray, G: np.ndarray, ua: np.ndarray, la: np.ndarray,
-                     ub: np.ndarray, lb: np.ndarray, lam: np.ndarray, ia: np.ndarray,
-                     m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Hessian of the Lagrangian in the tangent bases ``tb`` (A, K, 3, 2), in blocks.
+class _Blocks:
+    """The reduced Hessian ``B - c r r^T`` of :func:`_ellipsoid_newton` for A problems of K nodes.
 
-    ``H = (m/G) lap (x) I (lap: the path Laplacian) - (m^2/G^3) lx lx^T + (I - u u^T)/l`` on the end nodes
-    ``- 2 lam_k diag(1/a^2)`` on the diagonal.  The Laplacian is tridiagonal, so
-    the reduced Hessian is ``B - c r r^T``: ``B`` block tridiagonal with 2 x 2
-    blocks (diagonal ``d`` (A, K, 2, 2), upper ``u`` (A, K-1, 2, 2), lower ``u^T``)
-    and a rank-one term, ``c = m^2/G^3`` (A,), ``r`` (A, K, 2).  The unused
-    direction of each end node gets a unit diagonal.
+    ``B`` is block tridiagonal with 2 x 2 blocks: diagonal ``[[d11, d12], [d12, d22]]``
+    (A, K) each, upper ``[[u11, u12], [u21, u22]]`` (A, K-1) each (node k to k+1), lower
+    the transposes; ``c`` (A,), ``r`` (A, K, 2).
     """
-    r = (tb * lx[..., None]).sum(axis=-2)                     # (A, K, 2)
-    c_m = (m / G)[:, None, None, None]
-    k = tb.shape[1]
-    lapd = np.full(k, 2.0)
-    lapd[0] = lapd[-1] = 1.0
-    tbt = np.swapaxes(tb, 2, 3)
-    ttb = tbt @ tb
-    tmt = tbt @ (tb * ia[:, None, :, None])
-    d = c_m * lapd[None, :, None, None] * ttb - 2.0 * lam[:, :, None, None] * tmt
-    ta = (tb[:, 0] * ua[..., None]).sum(axis=-2)
-    d[:, 0] += (ttb[:, 0] - ta[:, :, None] * ta[:, None, :]) / la[:, None, None]
-    tbb = (tb[:, -1] * ub[..., None]).sum(axis=-2)
-    d[:, -1] += (ttb[:, -1] - tbb[:, :, None] * tbb[:, None, :]) / lb[:, None, None]
-    d[:, 0, 1, 1] = 1.0
-    d[:, -1, 1, 1] = 1.0
-    d = 0.5 * (d + np.swapaxes(d, 2, 3))
-    u = -c_m * tbt[:, :-1] @ tb[:, 1:]
-    return d, u, m * m / G**3, r
 
+    def __init__(self, d: tuple[np.ndarray, ...], u: tuple[np.ndarray, ...], c: np.ndarray, r: np.ndarray):
+        self.d, self.u, self.c, self.r = d, u, c, r
 
-def _dense(d: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """The reduced Hessian of :func:`_reduced_hessian` as a dense (A, 2K, 2K) matrix."""
-    n_prob, k = d.shape[:2]
-    h = -c[:, None, None, None, None] * (r[:, :, :, None, None] * r[:, None, None, :, :])
-    diag = np.arange(k)
-    i0 = np.arange(k - 1)
-    h[:, diag, :, diag, :] += np.moveaxis(d, 1, 0)
-    h[:, i0, :, i0 + 1, :] += np.moveaxis(u, 1, 0)
-    h[:, i0 + 1, :, i0, :] += np.moveaxis(np.swapaxes(u, 2, 3), 1, 0)
-    return h.reshape(n_prob, 2 * k, 2 * k)
+    def banded(self, rhs: np.ndarray) -> tuple[np.ndarray, int]:
+        """``B^-1 rhs`` for rhs (nr, A, K, 2): one LAPACK band solve (kl = ku = 3) of all problems."""
+        (d11, d12, d22), (u11, u12, u21, u22) = self.d, self.u
+        n_prob, k = d11.shape
+        n = n_prob * k * 2
+        ab = np.zeros((n_prob, k, 2, 10))        # column (node, dof); rows 3..9 of LAPACK's band storage
+        ab[:, :, 0, 6] = d11
+        ab[:, :, 1, 6] = d22
+        ab[:, :, 1, 5] = d12
+        ab[:, :, 0, 7] = d12
+        ab[:, 1:, 0, 4] = u11
+        ab[:, 1:, 1, 3] = u12
+        ab[:, 1:, 0, 5] = u21
+        ab[:, 1:, 1, 4] = u22
+        ab[:, :-1, 0, 8] = u11
+        ab[:, :-1, 1, 7] = u21
+        ab[:, :-1, 0, 9] = u12
+        ab[:, :-1, 1, 8] = u22
+        nr = rhs.shape[0]
+        _lub, _piv, z, info = dgbsv(3, 3, ab.reshape(n, 10).T, rhs.reshape(nr, n).T,
+                                    overwrite_ab=1, overwrite_b=1)
+        return z.T.reshape(nr, n_prob, k, 2), int(info)
 
+    def dense(self, sel: np.ndarray) -> np.ndarray:
+        """The matrices of problems ``sel`` as dense (len(sel), 2K, 2K)."""
+        (d11, d12, d22), (u11, u12, u21, u22) = ((v[sel] for v in t) for t in (self.d, self.u))
+        n_prob, k = d11.shape
+        rr = self.r[sel].reshape(n_prob, 2 * k)
+        h = -self.c[sel, None, None] * rr[:, :, None] * rr[:, None, :]
+        h5 = h.reshape(n_prob, k, 2, k, 2)
+        i, i0 = np.arange(k), np.arange(k - 1)
+        for (ra, cb), v in (((0, 0), d11), ((0, 1), d12), ((1, 0), d12), ((1, 1), d22)):
+            h5[:, i, ra, i, cb] += v
+        for (ra, cb), v in (((0, 0), u11), ((0, 1), u12), ((1, 0), u21), ((1, 1), u22)):
+            h5[:, i0, ra, i0 + 1, cb] += v
+            h5[:, i0 + 1, cb, i0, ra] += v
+        return h
 
-def _inv2(m2: np.ndarray) -> np.ndarray:
-    """Inverses of 2 x 2 matrices (..., 2, 2)."""
-    det = m2[..., 0, 0] * m2[..., 1, 1] - m2[..., 0, 1] * m2[..., 1, 0]
-    out = np.empty_like(m2)
-    out[..., 0, 0] = m2[..., 1, 1]
-    out[..., 1, 1] = m2[..., 0, 0]
-    out[..., 0, 1] = -m2[..., 0, 1]
-    out[..., 1, 0] = -m2[..., 1, 0]
-    return out / det[..., None, None]
+    def solve(self, g: np.ndarray) -> np.ndarray:
+        """Newton step ``x = (B - c r r^T)^-1 g`` (g (A, K, 2)), kept a descent direction.
 
-
-def _structured_solve(d: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """Newton step ``x = (B - c r r^T)^-1 g`` (g (A, K, 2)), kept a descent direction.
-
-    Block-tridiagonal elimination of ``B`` (Thomas algorithm on 2 x 2 blocks,
-    right-hand sides ``g`` and ``r``) and Sherman-Morrison for the rank-one
-    term.  Where the step is not a descent direction (``x . g <= 0``, ``h``
-    indefinite) or not finite, the dense matrix is rebuilt and solved by
-    :func:`_spd_solve`.
-    """
-    n_prob, k = d.shape[:2]
-    rhs = np.stack([g, r], axis=-1)                            # (A, K, 2, 2)
-    ut = np.swapaxes(u, 2, 3)
-    dinv = np.empty_like(d)
-    y = np.empty_like(rhs)
-    with np.errstate(all="ignore"):
-        dinv[:, 0] = _inv2(d[:, 0])
-        y[:, 0] = rhs[:, 0]
-        for i in range(1, k):
-            lo = ut[:, i - 1] @ dinv[:, i - 1]
-            dinv[:, i] = _inv2(d[:, i] - lo @ u[:, i - 1])
-            y[:, i] = rhs[:, i] - lo @ y[:, i - 1]
-        z = np.empty_like(rhs)
-        z[:, -1] = dinv[:, -1] @ y[:, -1]
-        for i in range(k - 2, -1, -1):
-            z[:, i] = dinv[:, i] @ (y[:, i] - u[:, i] @ z[:, i + 1])
-        bg, br = z[..., 0].reshape(n_prob, -1), z[..., 1].reshape(n_prob, -1)
-        rf, gf = r.reshape(n_prob, -1), g.reshape(n_prob, -1)
-        coef = c * (rf * bg).sum(-1) / (1.0 - c * (rf * br).sum(-1))
-        x = bg + coef[:, None] * br
-        bad = ~((x * gf).sum(-1) > 0) | ~np.isfinite(x).all(axis=-1)
-    if bad.any():
-        x[bad] = _spd_solve(_dense(d[bad], u[bad], c[bad], r[bad]), gf[bad])
-    return x.reshape(n_prob, k, 2)
+        Band LU of ``B`` (right-hand sides ``g`` and ``r``) and Sherman-Morrison for
+        the rank-one term.  Where the step is not a descent direction (``x . g <= 0``,
+        the matrix indefinite) or not finite, the dense matrix is solved by
+        :func:`_spd_solve`.
+        """
+        n_prob = g.shape[0]
+        z, info = self.banded(np.stack([g, self.r]))
+        gf, rf = g.reshape(n_prob, -1), self.r.reshape(n_prob, -1)
+        bg, br = z[0].reshape(n_prob, -1), z[1].reshape(n_prob, -1)
+        with np.errstate(all="ignore"):
+            coef = self.c * (rf * bg).sum(-1) / (1.0 - self.c * (rf * br).sum(-1))
+            x = bg + coef[:, None] * br
+            bad = ~((x * gf).sum(-1) > 0) | ~np.isfinite(x).all(axis=-1)
+        if info != 0:                             # a zero pivot: LAPACK stopped there, solve all densely
+            bad[:] = True
+        if bad.any():
+            sel = np.flatnonzero(bad)
+            x[sel] = _spd_solve(self.dense(sel), gf[sel])
+        return x.reshape(g.shape)
 
 
 def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarray, *, tol: float,
-                      max_iter: int) -> tuple[np.ndarray, np.ndarray]:
+                      max_iter: int, ref: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Riemannian Newton for the discrete geodesic; returns nodes (A, K, 3) and converged (A,).
 
     Interior nodes move on the ellipsoid (2 degrees of freedom each); the end
@@ -302,66 +363,88 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
     straight parts stay tangent and never cut into the obstacle (with the end
     nodes free on the surface the tangent point would be a degenerate,
     third-order stationary point and Newton could slide into the obstacle).
+    Tangent bases: ``t1`` along the path (the end nodes: along their tangent
+    ellipse), ``t2 = n x t1`` (zero at the end nodes).
     """
     n_prob, k, _ = x0.shape
     m = k - 1
     inv_a2 = 1.0 / (a * a)                                     # (A, 3), M = diag(inv_a2)
+    a_max = a.max(axis=1)
+    cap = 0.25 * a.min(axis=1)                                 # steps: at most a quarter of the smallest semi-axis
+    lapd = np.full(k, 2.0)                                     # diagonal of the path Laplacian
+    lapd[[0, -1]] = 1.0
     x = _retract_all(x0, p, s, inv_a2)
     f = _ellipsoid_objective(x, p, s, m)
     conv = np.zeros(n_prob, dtype=bool)
-    gave_up = np.zeros(n_prob, dtype=bool)
+    live = np.arange(n_prob)
     for _ in range(max_iter):
-        live = np.flatnonzero(~conv & ~gave_up)
         if live.size == 0:
             break
         xl, pl, sl, ia = x[live], p[live], s[live], inv_a2[live]
-        A = live.size
-        dd = np.diff(xl, axis=1)
-        lx = np.zeros_like(xl)                                 # path Laplacian (1, 2, .., 2, 1; -1 beside) @ x
-        lx[:, :-1] -= dd
-        lx[:, 1:] += dd
+        dd = xl[:, 1:] - xl[:, :-1]
+        lx = np.empty_like(xl)                                 # path Laplacian (1, 2, .., 2, 1; -1 beside) @ x
+        lx[:, 0] = -dd[:, 0]
+        lx[:, 1:-1] = dd[:, :-1] - dd[:, 1:]
+        lx[:, -1] = dd[:, -1]
         G = np.maximum(np.sqrt(m * np.einsum("akc,akc->a", dd, dd)), 1e-300)
-        va = xl[:, 0] - pl
-        la = norm(va)
-        ua = va / la[:, None]
-        vb = xl[:, -1] - sl
-        lb = norm(vb)
-        ub = vb / lb[:, None]
-        grad = (m / G)[:, None, None] * lx
+        cg = m / G
+        va, vb = xl[:, 0] - pl, xl[:, -1] - sl
+        la, lb = norm(va), norm(vb)
+        ua, ub = va / la[:, None], vb / lb[:, None]
+        grad = cg[:, None, None] * lx
         grad[:, 0] += ua
         grad[:, -1] += ub
-        nrm = 2.0 * xl * ia[:, None, :]                        # gradients of the surface constraint
-        nn2 = (nrm * nrm).sum(-1)
-        lam = (grad * nrm).sum(-1) / nn2                       # least-squares multipliers
+        nrm = xl * ia[:, None, :]                              # gradients of (x^T M x - 1) / 2
+        nn2 = _dot(nrm, nrm)
+        lam = _dot(grad, nrm) / nn2                            # least-squares multipliers
         nhat = nrm / np.sqrt(nn2)[..., None]
-        tb = _tangent_basis(nhat)                              # (A, K, 3, 2)
+        t1 = np.empty_like(xl)
+        t1[:, 1:-1] = dd[:, 1:] + dd[:, :-1]
+        t1[:, 1:-1] -= _dot(t1[:, 1:-1], nhat[:, 1:-1])[..., None] * nhat[:, 1:-1]
         for j, e in ((0, pl), (k - 1, sl)):                    # end nodes: surface + polar plane
             w = e * ia
             n_ = nrm[:, j]
             g_ = grad[:, j]
             a11, a12, a22 = (n_ * n_).sum(-1), (n_ * w).sum(-1), (w * w).sum(-1)
             b1, b2 = (g_ * n_).sum(-1), (g_ * w).sum(-1)
-            det = a11 * a22 - a12 * a12
-            lam[:, j] = (a22 * b1 - a12 * b2) / det
-            tb[:, j, :, 0] = unit(cross(n_, w))
-            tb[:, j, :, 1] = 0.0
-        rg = (tb * grad[..., None]).sum(axis=-2)              # reduced gradient (A, K, 2)
-        res = np.abs(rg).reshape(A, -1).max(axis=1)
-        done = res < tol * (1.0 + (1.0 / np.sqrt(ia)).max(axis=1) / G)   # round-off grows as 1/G
-        conv[live[done]] = True
-        keep = ~done
-        if not keep.any():
-            break
-        live = live[keep]
-        xl, pl, sl, ia, A = xl[keep], pl[keep], sl[keep], ia[keep], int(keep.sum())
-        lx, G, ua, la, ub, lb = lx[keep], G[keep], ua[keep], la[keep], ub[keep], lb[keep]
-        lam, tb, rg = lam[keep], tb[keep], rg[keep]
-        step = -_structured_solve(*_reduced_hessian(tb, lx, G, ua, la, ub, lb, lam, ia, m), rg)
-        dx = (tb * step[:, :, None, :]).sum(axis=-1)
-        # limit steps to a fraction of the ellipsoid's smallest semi-axis
-        big = np.abs(dx).max(axis=(1, 2)) / (0.25 * (1.0 / np.sqrt(ia)).min(axis=1))
+            lam[:, j] = (a22 * b1 - a12 * b2) / (a11 * a22 - a12 * a12)
+            t1[:, j] = cross(n_, w)
+        t1 /= norm(t1)[..., None]
+        t2 = cross(nhat, t1)
+        t2[:, [0, -1]] = 0.0
+        rg = np.stack([_dot(t1, grad), _dot(t2, grad)], axis=-1)   # reduced gradient (A, K, 2)
+        res = np.abs(rg).reshape(live.size, -1).max(axis=1)
+        done = res < tol * (1.0 + a_max[live] / G)            # round-off grows as 1/G
+        if done.any():
+            conv[live[done]] = True
+            keep = ~done
+            if not keep.any():
+                break
+            live = live[keep]
+            xl, pl, sl, ia, lx, G, cg = xl[keep], pl[keep], sl[keep], ia[keep], lx[keep], G[keep], cg[keep]
+            ua, la, ub, lb, lam, t1, t2, rg = ua[keep], la[keep], ub[keep], lb[keep], lam[keep], t1[keep], \
+                t2[keep], rg[keep]
+        # reduced Hessian of the Lagrangian: (m/G) lap (x) I - (m^2/G^3) lx lx^T + (I - u u^T)/l on the
+        # end nodes - lam M, in the bases (t1, t2); the unused direction of each end node: unit diagonal
+        c = cg[:, None]
+        w1, w2 = t1 * ia[:, None, :], t2 * ia[:, None, :]
+        d11 = c * lapd - lam * _dot(w1, t1)
+        d12 = -lam * _dot(w1, t2)
+        d22 = c * lapd - lam * _dot(w2, t2)
+        d11[:, 0] += (1.0 - _dot(t1[:, 0], ua) ** 2) / la
+        d11[:, -1] += (1.0 - _dot(t1[:, -1], ub) ** 2) / lb
+        d22[:, [0, -1]] = 1.0
+        t1a, t1b, t2a, t2b = t1[:, :-1], t1[:, 1:], t2[:, :-1], t2[:, 1:]
+        hess = _Blocks((d11, d12, d22), (-c * _dot(t1a, t1b), -c * _dot(t1a, t2b), -c * _dot(t2a, t1b),
+                                        -c * _dot(t2a, t2b)),
+                       cg * cg / G, np.stack([_dot(t1, lx), _dot(t2, lx)], axis=-1))
+        step = hess.solve(rg)
+        dx = -(t1 * step[..., :1] + t2 * step[..., 1:])
+        big = np.abs(dx).max(axis=(1, 2)) / cap[live]
         dx = dx / np.maximum(big, 1.0)[:, None, None]
+        A = live.size
         f_old = f[live]
+        f_ok = f_old * (1.0 + 1e-14)                           # decrease, or no increase beyond round-off
         alpha = 1.0
         accepted = np.zeros(A, dtype=bool)
         x_new = xl.copy()
@@ -370,7 +453,7 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
         for _bt in range(2):                                   # only the not yet accepted problems
             trial = _retract_all(xl[todo] + alpha * dx[todo], pl[todo], sl[todo], ia[todo])
             ft = _ellipsoid_objective(trial, pl[todo], sl[todo], m)
-            ok = ft < f_old[todo]
+            ok = ft < f_ok[todo]
             x_new[todo[ok]] = trial[ok]
             f_new[todo[ok]] = ft[ok]
             accepted[todo[ok]] = True
@@ -384,7 +467,7 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
             rep = np.repeat(todo, na)
             trial = _retract_all(xl[rep] + np.tile(alphas, nt)[:, None, None] * dx[rep], pl[rep], sl[rep], ia[rep])
             ft = _ellipsoid_objective(trial, pl[rep], sl[rep], m).reshape(nt, na)
-            okm = ft < f_old[todo][:, None]
+            okm = ft < f_ok[todo][:, None]
             hit = okm.any(axis=1)
             first = np.argmax(okm, axis=1)
             if hit.any():
@@ -392,13 +475,17 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
                 x_new[todo[hit]] = trial[rows]
                 f_new[todo[hit]] = ft.reshape(-1)[rows]
                 accepted[todo[hit]] = True
+        x[live] = x_new
+        f[live] = f_new
         # no decrease possible at machine precision (tiny arcs: the energy term amplifies
         # round-off by (K-1)/G): stop; converged if the residual is small
         stuck = ~accepted
         if stuck.any():
             conv[live[stuck]] = np.abs(rg[stuck]).reshape(int(stuck.sum()), -1).max(axis=1) < 1e-6
-            gave_up[live[stuck]] = True
-        x[live] = x_new
-        f[live] = f_new
+            live = live[accepted]
+        if ref is not None:                                    # in the basin of a known solution: take it
+            hit = np.abs(x[live] - ref[live]).max(axis=(1, 2)) < SNAP * cap[live]
+            x[live[hit]] = ref[live[hit]]
+            conv[live[hit]] = True
+            live = live[~hit]
     return x, conv
-
