@@ -2,7 +2,8 @@
 
 There is no closed form.  The arc is a polyline of ``nodes`` points on the
 surface (tangent-plane Newton steps, radial retraction onto the surface),
-started from the affine image of the sphere solution; see :func:`wrap_ellipsoid`.
+started from the affine image of the sphere solution, solved coarse to fine;
+see :func:`wrap_ellipsoid` and docs/interpretation.md, "Ellipsoid wrap speed".
 """
 
 from __future__ import annotations
@@ -18,6 +19,16 @@ from msk_pipeline.core.vectors import cross, norm, perpendicular, unit
 from msk_pipeline.core.wrap.base import Wrap, chord_points, finish
 from msk_pipeline.core.wrap.sphere import wrap_sphere
 
+#: The coarse level of :func:`_geodesics` has ``(nodes - 1) // COARSE`` segments (at least 4) ...
+COARSE = 4
+#: ... and is solved to this reduced-gradient tolerance (the fine level then corrects it).
+COARSE_TOL = 1e-6
+#: An extra start whose nodes all come within ``SNAP`` step limits (0.1 x a quarter of the
+#: smallest semi-axis, 0.9 mm on the benchmark's ellipsoid) of the converged main start of its
+#: problem is taken as the same geodesic and stopped (distinct geodesics found there lie
+#: >= 60 mm apart).
+SNAP = 0.1
+
 
 def _ellipsoid_objective(x: np.ndarray, p: np.ndarray, s: np.ndarray, m: int) -> np.ndarray:
     """F = |x0 - p| + |x_last - s| + sqrt(m sum |dx|^2) for nodes x (A, K, 3)."""
@@ -29,8 +40,7 @@ def _ellipsoid_objective(x: np.ndarray, p: np.ndarray, s: np.ndarray, m: int) ->
 
 def _retract(x: np.ndarray, inv_a2: np.ndarray) -> np.ndarray:
     """Radial projection of points (..., 3) onto the ellipsoid sum(x^2 / a^2) = 1."""
-    qv = np.einsum("...c,...c->...", x * x, inv_a2)
-    return x / np.sqrt(qv)[..., None]
+    return x / np.sqrt(_dot(x * x, inv_a2))[..., None]
 
 
 def wrap_ellipsoid(p: ArrayLike, s: ArrayLike, semi_axes: ArrayLike, *, arc_points: int = 8, nodes: int = 25,
@@ -42,23 +52,29 @@ def wrap_ellipsoid(p: ArrayLike, s: ArrayLike, semi_axes: ArrayLike, *, arc_poin
     ``nodes`` points on the surface minimising
     ``F = |x_1 - P| + sqrt((K-1) sum |x_{j+1} - x_j|^2) + |x_K - S|``
     (the square-root energy equals the polyline length at equal spacing and
-    forces it, so nodes cannot bunch).  Start: the sphere solution of the
-    affine image, mapped back (tangent lines map to tangent lines).  Steps:
-    Newton on the tangent planes of the nodes with the Lagrange multipliers
-    of ``sum(x^2/a^2) = 1`` in the Hessian, radial retraction onto the
-    surface, backtracking on ``F``.  The end nodes are held on the tangent
-    ellipses of ``P`` and ``S`` (the polar planes ``x . M P = 1``), so the
-    straight parts are tangent and ``dL/dP = unit(P - x_1)`` (virtual work)
-    holds up to the discretisation (the polar plane moves with ``P``; its
-    multiplier is of order ``(arc angle / (K-1))^2``; measured < 2e-5 m on moment
-    arms with 25 nodes).  Nearly opposite attachments (in the sphere image,
-    > 150 deg apart) have competing geodesics: four more starts, the shortest
-    kept, flagged :data:`PathFlag.AMBIGUOUS`; a longer geodesic can still be picked
-    there (length jumps < 0.5 mm seen over the pole of an ellipsoid centred at the
-    GH centre).  Converged when the reduced gradient
-    (dimensionless) is below ``tol``; else :data:`PathFlag.NOT_CONVERGED`.  The
-    discretisation shortens the arc by about ``arc * (arc_angle/(K-1))^2 / 24``
-    (chords of a curve); 25 nodes give < 20 um on a 50 mm arc.
+    forces it, so nodes cannot bunch).  Steps: Newton on the tangent planes of
+    the nodes with the Lagrange multipliers of ``sum(x^2/a^2) = 1`` in the
+    Hessian (block tridiagonal plus rank one: one LAPACK band solve for all
+    paths and Sherman-Morrison), radial retraction onto the surface,
+    backtracking on ``F``.  The end nodes are held on the tangent ellipses of
+    ``P`` and ``S`` (the polar planes ``x . M P = 1``), so the straight parts
+    are tangent and ``dL/dP = unit(P - x_1)`` (virtual work) holds up to the
+    discretisation (the polar plane moves with ``P``; its multiplier is of
+    order ``(arc angle / (K-1))^2``; measured < 2e-5 m on moment arms with 25
+    nodes).  Start: the sphere solution of the affine image, mapped back
+    (tangent lines map to tangent lines), solved first with a quarter of the
+    segments (at least 4) and interpolated (cubic) to ``nodes``; the result is
+    the ``nodes``-node solution (the coarse level only shortens the way there).
+    Nearly opposite attachments (in the sphere image, > 150 deg apart) have
+    competing geodesics: four more starts (on the coarse level; those within
+    the coarse discretisation error of the best and distinct from it are
+    refined too), the shortest kept, flagged :data:`PathFlag.AMBIGUOUS`; a
+    longer geodesic can still be picked there (length jumps < 0.5 mm seen
+    over the pole of an ellipsoid centred at the GH centre).  Converged when
+    the reduced gradient (dimensionless) is below ``tol`` (``max_iter`` per
+    level); else :data:`PathFlag.NOT_CONVERGED`.  The discretisation shortens
+    the arc by about ``arc * (arc_angle/(K-1))^2 / 24`` (chords of a curve);
+    25 nodes give < 20 um on a 50 mm arc.
 
     >>> import numpy as np
     >>> w = wrap_ellipsoid(np.array([0.0, 2.0, 0.0]), np.array([0.5, -2.0, 0.0]), np.ones(3), nodes=41)
@@ -111,13 +127,6 @@ def wrap_ellipsoid(p: ArrayLike, s: ArrayLike, semi_axes: ArrayLike, *, arc_poin
                    for f in fields(Wrap)})
 
 
-#: Coarse level: (K-1) / COARSE segments, at least 4 (see :func:`_geodesics`).
-COARSE = 4
-COARSE_TOL = 1e-8
-SNAP = 0.1
-CUBIC = True
-
-
 def _resample(x: np.ndarray, k: int, *, cubic: bool = False) -> np.ndarray:
     """Polylines x (A, K, 3) resampled at k equally spaced parameters (A, k, 3).
 
@@ -143,7 +152,7 @@ def _resample(x: np.ndarray, k: int, *, cubic: bool = False) -> np.ndarray:
         w[:, n] += 2.0 * w[:, n + 1]
         w[:, n - 1] -= w[:, n + 1]
         w = w[:, 1:n + 1]
-    return np.einsum("kn,anc->akc", w, x)
+    return w @ x
 
 
 def _starts(pu: np.ndarray, su: np.ndarray, a: np.ndarray, near: np.ndarray,
@@ -154,18 +163,19 @@ def _starts(pu: np.ndarray, su: np.ndarray, a: np.ndarray, near: np.ndarray,
     the attachments), then for the problems ``near`` the wraps around unit spheres shifted
     across the P-S line (four directions), mapped back.
     """
-    owner = [np.arange(len(pu))]
-    x0 = [wrap_sphere(pu, su, 1.0, arc_points=k).arc_points * a[:, None, :]]
+    owner = np.arange(len(pu))
+    x0 = wrap_sphere(pu, su, 1.0, arc_points=k).arc_points * a[:, None, :]
     if near.size:
         axis_ps = unit(su[near] - pu[near])
         e1 = perpendicular(axis_ps)
         e2 = cross(axis_ps, e1)
-        for off in (0.35 * e1, -0.35 * e1, 0.35 * e2, -0.35 * e2):
-            alt = wrap_sphere(pu[near] - off, su[near] - off, 1.0, arc_points=k)
-            ok = alt.active
-            owner.append(near[ok])
-            x0.append((alt.arc_points[ok] + off[ok][:, None, :]) * a[near[ok]][:, None, :])
-    return np.concatenate(owner), np.concatenate(x0)
+        off = np.concatenate([0.35 * e1, -0.35 * e1, 0.35 * e2, -0.35 * e2])
+        alt = wrap_sphere(np.tile(pu[near], (4, 1)) - off, np.tile(su[near], (4, 1)) - off, 1.0, arc_points=k)
+        ok = alt.active
+        own = np.tile(near, 4)[ok]
+        owner = np.concatenate([owner, own])
+        x0 = np.concatenate([x0, (alt.arc_points[ok] + off[ok][:, None, :]) * a[own][:, None, :]])
+    return owner, x0
 
 
 def _first_best(owner: np.ndarray, f: np.ndarray, n: int) -> np.ndarray:
@@ -199,11 +209,12 @@ def _geodesics(p: np.ndarray, s: np.ndarray, a: np.ndarray, nodes: int, *, tol: 
                max_iter: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Discrete geodesics of ``nodes`` nodes (A, nodes, 3) of active wraps, converged (A,), near (A,).
 
-    Coarse to fine: every start is first solved with ``(nodes-1)/COARSE`` segments (at
-    least 4), where a Newton iteration is cheap; per problem the starts whose coarse
-    length is within the two chord errors (:func:`_chord_error`) of the best and whose
-    nodes differ from it are kept, resampled to ``nodes`` and solved again; the least
-    fine length wins (:func:`_first_best`).
+    Coarse to fine: every start is first solved with ``(nodes-1)//COARSE`` segments (at
+    least 4), where a Newton iteration is cheap (the extra starts after the main ones,
+    stopped where they reach the main solution, :data:`SNAP`); per problem the starts
+    whose coarse length is within the two chord errors (:func:`_chord_error`) of the best
+    and whose nodes differ from it are kept, resampled to ``nodes`` and solved again; the
+    least fine length wins (:func:`_first_best`).
     """
     n = p.shape[0]
     pu, su = p / a, s / a
@@ -224,7 +235,7 @@ def _geodesics(p: np.ndarray, s: np.ndarray, a: np.ndarray, nodes: int, *, tol: 
         bo = best[owner]
         same = np.abs(xc - xc[bo]).max(axis=(1, 2)) < 1e-6 * a[owner].max(axis=1)
         keep = (np.arange(owner.size) == bo) | ((fc <= fc[bo] + err[bo] + err) & ~same)
-        owner, x0 = owner[keep], _resample(xc[keep], nodes, cubic=CUBIC)
+        owner, x0 = owner[keep], _resample(xc[keep], nodes, cubic=True)
     x, conv = _ellipsoid_newton(p[owner], s[owner], a[owner], x0, tol=tol, max_iter=max_iter)
     f = np.where(conv, _ellipsoid_objective(x, p[owner], s[owner], nodes - 1), np.inf)
     best = _first_best(owner, f, n)
@@ -232,7 +243,8 @@ def _geodesics(p: np.ndarray, s: np.ndarray, a: np.ndarray, nodes: int, *, tol: 
 
 
 def _dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return np.einsum("...c,...c->...", u, v)
+    """Dot products over the last axis (of length 3); faster than einsum or (u * v).sum(-1) here."""
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
 
 
 def _spd_solve(h: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -409,7 +421,7 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
             b1, b2 = (g_ * n_).sum(-1), (g_ * w).sum(-1)
             lam[:, j] = (a22 * b1 - a12 * b2) / (a11 * a22 - a12 * a12)
             t1[:, j] = cross(n_, w)
-        t1 /= norm(t1)[..., None]
+        t1 /= np.sqrt(_dot(t1, t1))[..., None]
         t2 = cross(nhat, t1)
         t2[:, [0, -1]] = 0.0
         rg = np.stack([_dot(t1, grad), _dot(t2, grad)], axis=-1)   # reduced gradient (A, K, 2)
