@@ -309,7 +309,12 @@ class _Blocks:
         (d11, d12, d22), (u11, u12, u21, u22) = self.d, self.u
         n_prob, k = d11.shape
         n = n_prob * k * 2
-        ab = np.zeros((n_prob, k, 2, 10))        # column (node, dof); rows 3..9 of LAPACK's band storage
+        # column (node, dof); rows 3..9 of LAPACK's band storage (rows 0..2: its workspace)
+        ab = np.empty((n_prob, k, 2, 10))
+        ab[:, :, 0, 3] = 0.0
+        ab[:, :, 1, 9] = 0.0
+        ab[:, 0, :, 3:6] = 0.0                   # nothing above the first node or below the last
+        ab[:, -1, :, 7:10] = 0.0
         ab[:, :, 0, 6] = d11
         ab[:, :, 1, 6] = d22
         ab[:, :, 1, 5] = d12
@@ -454,27 +459,16 @@ def _ellipsoid_newton(p: np.ndarray, s: np.ndarray, a: np.ndarray, x0: np.ndarra
         dx = -(t1 * step[..., :1] + t2 * step[..., 1:])
         big = np.abs(dx).max(axis=(1, 2)) / cap[live]
         dx = dx / np.maximum(big, 1.0)[:, None, None]
-        A = live.size
         f_old = f[live]
         f_ok = f_old * (1.0 + 1e-14)                           # decrease, or no increase beyond round-off
-        alpha = 1.0
-        accepted = np.zeros(A, dtype=bool)
-        x_new = xl.copy()
-        f_new = f_old.copy()
-        todo = np.arange(A)
-        for _bt in range(2):                                   # only the not yet accepted problems
-            trial = _retract_all(xl[todo] + alpha * dx[todo], pl[todo], sl[todo], ia[todo])
-            ft = _ellipsoid_objective(trial, pl[todo], sl[todo], m)
-            ok = ft < f_ok[todo]
-            x_new[todo[ok]] = trial[ok]
-            f_new[todo[ok]] = ft[ok]
-            accepted[todo[ok]] = True
-            todo = todo[~ok]
-            if todo.size == 0:
-                break
-            alpha *= 0.5
-        if todo.size:                                          # the other 28 halvings at once, first decrease
-            alphas = alpha * 0.5 ** np.arange(28)
+        trial = _retract_all(xl + dx, pl, sl, ia)             # the full step first, for all
+        f_new = _ellipsoid_objective(trial, pl, sl, m)
+        accepted = f_new < f_ok
+        x_new = np.where(accepted[:, None, None], trial, xl)
+        f_new = np.where(accepted, f_new, f_old)
+        todo = np.flatnonzero(~accepted)
+        if todo.size:                                          # then 29 halvings at once, first decrease
+            alphas = 0.5 ** np.arange(1, 30)
             nt, na = todo.size, alphas.size
             rep = np.repeat(todo, na)
             trial = _retract_all(xl[rep] + np.tile(alphas, nt)[:, None, None] * dx[rep], pl[rep], sl[rep], ia[rep])
