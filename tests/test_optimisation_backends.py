@@ -1,37 +1,39 @@
 """The interior point's two implementations (numpy and the compiled numba kernel, issue 16).
 
 Each backend is checked on its own (the solution satisfies the KKT conditions frame by frame,
-reserves where the muscles cannot carry the moment), and the numba kernel against the numpy
-path on every frame of the thesis movements, the bundled test model, a batched sensitivity
-chunk and random frames that need reserves, with per-frame exponents: iteration counts, flags
-and active sets equal, every number equal to 1e-12 of the largest value of its frame (at least
-one unit).  Not bit for bit: numpy raises arrays to a power with its own vectorised routine, the
-kernel with the C library's ``pow`` (docs/interpretation.md, "Compiled interior point").
+reserves where the muscles cannot carry the moment), and the two against each other byte for
+byte: every array of ``simulate_model`` on the thesis movements and the bundled test model,
+random problems (many lines, the movement axis, frames that need reserves, lines and frames
+with no capacity, frames that stall and take the lighter-reserve path), per-frame exponents
+(some of which the kernel does not take: solved by the numpy code in both) and a batched
+sensitivity chunk.  The compiled kernel is the default wherever numba imports, so the artefacts
+must not depend on whether it is installed (docs/interpretation.md, "Compiled interior point by
+default").
 """
 
 from __future__ import annotations
 
-from dataclasses import fields
+import dataclasses
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from msk_pipeline.config.load import load_run_config
 from msk_pipeline.core import optimisation
-from msk_pipeline.core.optimisation import OptimisationResult, static_optimisation
+from msk_pipeline.core.optimisation import static_optimisation
 from msk_pipeline.model import build_model, simulate_model
 from msk_pipeline.sensitivity.batch import simulate_forces_batch
 from msk_pipeline.testing.models import two_line_model
 
 ROOT = Path(__file__).resolve().parents[1]
-RTOL = 1e-12
+NO_NUMBA = "the compiled interior point needs numba (extra 'fast')"
 
 
 def _use(monkeypatch: pytest.MonkeyPatch, name: str) -> None:
     if name == "numba":
-        pytest.importorskip("numba", reason="the compiled interior point needs numba (extra 'fast')")
+        pytest.importorskip("numba", reason=NO_NUMBA)
     monkeypatch.setenv(optimisation.NUMBA_ENV, "1" if name == "numba" else "0")
     optimisation._compiled_kernel.cache_clear()
     assert optimisation.backend() == name
@@ -56,19 +58,24 @@ def _both(monkeypatch, solve):
     return out
 
 
-def _assert_same(a, b, names, label=""):
-    for name in names:
-        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
-        assert x.shape == y.shape, (label, name)
-        if x.dtype.kind in "bi":
-            assert np.array_equal(x, y), (label, name, np.flatnonzero((x != y).reshape(len(x), -1).any(1)))
-            continue
-        scale = np.maximum(np.abs(x).reshape(len(x), -1).max(1), 1.0)          # per frame
-        err = np.abs(x - y).reshape(len(x), -1).max(1) / scale
-        assert np.all(err <= RTOL), (label, name, int(np.argmax(err)), float(err.max()))
+def _arrays(obj, prefix: str = "") -> dict[str, bytes]:
+    """Every array (and table) reachable through the dataclass fields of ``obj``, as bytes."""
+    out: dict[str, bytes] = {}
+    if isinstance(obj, np.ndarray):
+        out[prefix] = obj.dtype.str.encode() + str(obj.shape).encode() + np.ascontiguousarray(obj).tobytes()
+    elif isinstance(obj, pd.DataFrame):
+        out[prefix] = obj.to_csv().encode()
+    elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        for f in dataclasses.fields(obj):
+            out.update(_arrays(getattr(obj, f.name), f"{prefix}.{f.name}"))
+    return out
 
 
-ALL = [f.name for f in fields(OptimisationResult)]
+def _assert_identical(a, b, label: str = "") -> None:
+    x, y = _arrays(a), _arrays(b)
+    assert x.keys() == y.keys() and len(x) > 5, label
+    differ = sorted(k for k in x if x[k] != y[k])
+    assert not differ, (label, differ)
 
 
 def _random(F=40, n=12, seed=3, m_scale=4.0, dead=0.1):
@@ -92,37 +99,48 @@ def test_kkt_and_reserves_on_every_frame(backend, p):
     assert np.all(res.reserve_nm[~res.needs_reserve] == 0.0)             # polished to hard constraints
 
 
-def test_numba_kernel_equals_numpy_on_random_frames_with_reserves(monkeypatch):
+def test_backends_give_identical_bytes_on_random_frames(monkeypatch):
     arms, required, cap, pcsa = _random(F=60, m_scale=30.0)
     cap[7] = 0.0                                                        # a frame with no line: all reserve
-    p = np.repeat([2.0, 2.5, 3.0, 1.7, 4.0], 12)                         # one exponent per frame
+    p = np.repeat([2.0, 2.5, 3.0, 1.7, 4.0], 12)                         # one exponent per frame (1.7: numpy in both)
     for enforce, axis in (("all", None), ("movement_axis", [0.3, 0.1, 0.95])):
         a, b = _both(monkeypatch, lambda e=enforce, ax=axis: static_optimisation(
             arms, required, cap, pcsa, cost_exponent=p, enforce=e, axis=ax))
         assert a.needs_reserve.any() and (a.iterations > 0).all()
-        _assert_same(a, b, ALL, enforce)
+        _assert_identical(a, b, enforce)
     many = _random(F=30, n=80, m_scale=20.0)                 # n > 50: dual Newton first, the rest to the kernel
     a, b = _both(monkeypatch, lambda: static_optimisation(*many))
-    _assert_same(a, b, ALL, "80 lines")
+    _assert_identical(a, b, "80 lines")
+
+
+def test_backends_give_identical_bytes_on_stalled_frames(monkeypatch):
+    """Frames that do not converge within ``max_iter`` take the lighter-reserve path and the
+    dual-Newton finish (``stuck`` in :func:`static_optimisation`); some stay unconverged."""
+    arms, required, cap, pcsa = _random(F=50, m_scale=30.0, seed=5)
+    a, b = _both(monkeypatch, lambda: static_optimisation(arms, required, cap, pcsa, max_iter=19))
+    rescued = a.converged & (a.iterations > 19)                     # converged after the first interior point
+    assert not a.converged.all() and rescued.any()
+    _assert_identical(a, b, "stalled")
 
 
 @pytest.mark.parametrize("config", ["thesis_abduction.yaml", "thesis_flexion.yaml", "thesis_abduction_axis.yaml"])
-def test_numba_kernel_equals_numpy_on_the_thesis_movements(monkeypatch, config):
+def test_backends_give_identical_simulations_of_the_thesis_movements(monkeypatch, config):
     run = load_run_config(ROOT / "configs" / config)
     for label, model in (("thesis", build_model(run)), ("two_line_model(12)", two_line_model(12, seed=1))):
-        a, b = _both(monkeypatch, lambda m=model: simulate_model(run, m, with_points=False).forces.optimisation)
-        _assert_same(a, b, ALL, f"{config} {label}")
+        a, b = _both(monkeypatch, lambda m=model: simulate_model(run, m, with_points=False))
+        _assert_identical(a, b, f"{config} {label}")
 
 
-def test_numba_kernel_equals_numpy_on_a_batched_sensitivity_chunk(monkeypatch):
+def test_backends_give_identical_batched_sensitivity_chunks(monkeypatch):
     run = load_run_config(ROOT / "configs" / "thesis_abduction.yaml")
     model = build_model(run)
     runs = [run.with_config(run.config.set_params(**{"movement.duration_s": d, "dynamics.cost_exponent": p}))
-            for d, p in ((2.0, 3.0), (1.0, 2.2), (0.7, 4.0))]
-    models = [model, model.replace(pcsa=model.pcsa * 0.5), model.replace(pcsa=model.pcsa * 1.3)]
+            for d, p in ((2.0, 3.0), (1.0, 2.2), (0.7, 4.0), (0.5, 3.0))]
+    models = [model, model.replace(pcsa=model.pcsa * 0.5), model.replace(pcsa=model.pcsa * 1.3),
+              model.replace(pcsa=model.pcsa * 0.3)]
     a, b = _both(monkeypatch, lambda: simulate_forces_batch(runs[0], models, runs))
     assert a.needs_reserve.any()
-    names = ("active_force_n", "total_force_n", "reserve_nm", "needs_reserve", "converged")
-    frames = [SimpleNamespace(**{n: getattr(r, n).reshape(-1, *getattr(r, n).shape[2:]) for n in names})
-              for r in (a, b)]                                       # (B F) frames
-    _assert_same(*frames, names, "batch")
+    _assert_identical(a, b, "batch")
+    same = [run] * 3                                                # one exponent (3): the kernel's whole batch
+    a, b = _both(monkeypatch, lambda: simulate_forces_batch(run, models[:3], same))
+    _assert_identical(a, b, "batch p=3")

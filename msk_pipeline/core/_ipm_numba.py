@@ -1,12 +1,13 @@
-"""Compiled kernel of :func:`msk_pipeline.core.optimisation._interior_point` (numba, optional).
+"""Compiled kernel of :func:`msk_pipeline.core.optimisation._interior_point` (numba, extra ``fast``).
 
 The same primal-dual interior point, one frame at a time in a loop over frames, with every
 sum taken in the numpy path's order (lines one by one, moment components one by one), so
-that the arithmetic is the numpy path's operation for operation.  The one exception is
-``pow``: numpy evaluates ``a ** e`` (e not in 0, +-1, 0.5, 2) with its own vectorised
-routine, the kernel with the C library's, which may differ in the last bit; the Mehrotra
-centring ``(mu_aff / mu)^3`` and non-integer cost exponents go through it, so the two
-paths agree to rounding, not bit for bit (docs/interpretation.md, "Compiled interior point").
+that the arithmetic is the numpy path's operation for operation and the results are the same
+bits (tests/test_optimisation_backends.py).  Both write the Mehrotra centring ``(mu_aff / mu)^3``
+as two products.  A general power ``x ** e`` would not match: numpy evaluates it with its own
+vectorised routine, the kernel with the C library's ``pow``, and they differ in the last bit;
+so the caller passes only cost exponents whose derivatives need products and ``sqrt``
+(``optimisation.KERNEL_EXPONENTS``), where :func:`_power` takes numpy's exact special cases.
 Importing this module compiles nothing; the first call compiles (or loads the cache in
 ``__pycache__``).  ``error_model="numpy"``: a division by zero gives inf or NaN, as in numpy,
 instead of raising.
@@ -196,7 +197,7 @@ def _centring(v: np.ndarray, z: np.ndarray, dv: np.ndarray, dz: np.ndarray, alph
                 mu_aff = mu_aff + (v[s, i] + alpha * dv[s, i]) * (z[s, i] + alpha * dz[s, i])
     ratio = mu_aff * inv_two_n / _max(mu, 1e-300)
     ratio = ratio if ratio != ratio else min(max(ratio, 0.0), 1.0)
-    return _max(_power(ratio, 3.0), sigma_min) * mu
+    return _max(ratio * ratio * ratio, sigma_min) * mu
 
 
 @njit(cache=True, error_model="numpy")

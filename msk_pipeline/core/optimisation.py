@@ -69,10 +69,17 @@ SIGMA_MIN = 0.05
 #: Relative Levenberg-Marquardt damping of the dual Newton steps.
 DUAL_DAMPING = 1.0e-8
 
-#: ``MSK_NUMBA=1`` runs the interior point as the compiled kernel where numba is installed (opt-in: the
-#: two agree to rounding, not bit for bit, and the same inputs must give the same artefact bytes
-#: whatever extras are installed).
+#: The interior point runs as the compiled kernel (:mod:`._ipm_numba`) whenever numba imports (extra
+#: ``fast``); ``MSK_NUMBA=0`` forces the numpy code.  Both give the same bits (docs/interpretation.md,
+#: "Compiled interior point by default"), so the artefacts do not depend on the extras installed.
 NUMBA_ENV = "MSK_NUMBA"
+
+#: Cost exponents whose derivatives ``p x^(p-1)``, ``p (p-1) x^(p-2)`` both backends compute with the same
+#: correctly rounded operations (products, ``sqrt``): p = 2 and 3 by products, and p - 2 in numpy's exact
+#: cases of ``x ** e`` (0.5, 2).  Any other exponent needs a general power, which numpy evaluates with its
+#: own vectorised routine and the kernel with the C library's ``pow`` (they differ in the last bit), so it
+#: is solved by the numpy code whatever is installed.
+KERNEL_EXPONENTS = (2.0, 2.5, 3.0, 4.0)
 
 
 @dataclass(frozen=True)
@@ -295,14 +302,15 @@ def _frames(a: Arr, keep: Arr) -> Arr:
 
 
 def backend() -> str:
-    """The interior point's implementation: ``"numba"`` (the compiled kernel of
-    :mod:`._ipm_numba`) when ``MSK_NUMBA`` is ``1`` and numba imports, else ``"numpy"``."""
+    """The interior point's implementation: ``"numba"`` (the compiled kernel of :mod:`._ipm_numba`)
+    when numba imports and ``MSK_NUMBA`` is not ``0``, else ``"numpy"``.  (The kernel solves the cost
+    exponents of :data:`KERNEL_EXPONENTS`; the numpy code the others.)"""
     return "numpy" if _compiled_kernel() is None else "numba"
 
 
 @cache
 def _compiled_kernel() -> Callable[..., tuple[Arr, ...]] | None:
-    if os.environ.get(NUMBA_ENV) != "1":
+    if os.environ.get(NUMBA_ENV) == "0":
         return None
     try:
         from msk_pipeline.core._ipm_numba import interior_point_frames
@@ -314,9 +322,10 @@ def _compiled_kernel() -> Callable[..., tuple[Arr, ...]] | None:
 def _interior_point(B: Arr, b: Arr, u: Arr, p: float, inv2w: float, tol: tuple[Arr | float, float, float],
                     max_iter: int) -> tuple[Arr, Arr, Arr, Arr, Arr, Arr]:
     """Primal-dual interior point of :func:`_interior_point_numpy`, by the compiled kernel when
-    there is one (same arithmetic in the same order; see :mod:`._ipm_numba`)."""
+    there is one and ``p`` is one of :data:`KERNEL_EXPONENTS` (same arithmetic in the same order,
+    the same bits; see :mod:`._ipm_numba`)."""
     kernel = _compiled_kernel()
-    if kernel is None:
+    if kernel is None or p not in KERNEL_EXPONENTS:
         return _interior_point_numpy(B, b, u, p, inv2w, tol, max_iter)
     F = B.shape[0]
     live = u > 0.0
@@ -402,7 +411,9 @@ def _interior_point_numpy(B: Arr, b: Arr, u: Arr, p: float, inv2w: float, tol: t
         alpha = step.max_step(dv, dz, 1.0)
         mu_aff = ((v + alpha * dv) * (z + alpha * dz)).sum((0, 1)) * inv_two_n
         # Mehrotra's centring, kept above SIGMA_MIN: without the floor some infeasible frames cycle
-        sigma_mu = np.maximum(np.clip(mu_aff / np.maximum(mu, 1e-300), 0.0, 1.0) ** 3, SIGMA_MIN) * mu
+        # (the cube as two products, as the compiled kernel does: ``** 3`` would go through numpy's pow)
+        ratio = np.clip(mu_aff / np.maximum(mu, 1e-300), 0.0, 1.0)
+        sigma_mu = np.maximum(ratio * ratio * ratio, SIGMA_MIN) * mu
         dv, dlam, dz = step.direction(sigma_mu - dv * dz)            # corrector
         alpha = np.where(frozen, 0.0, step.max_step(dv, dz, 0.995))
         v = v + alpha * dv
