@@ -16,6 +16,8 @@ acceleration of the humerus.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -83,6 +85,33 @@ def required_moment(rotation: ArrayLike, omega: ArrayLike, alpha: ArrayLike, seg
     r_cog = -np.einsum("fij,j->fi", A, np.asarray(gh_h, dtype=float))
     weight = segment.mass * gravity_vector(gravity_m_s2)
     h_dot = np.einsum("fij,fj->fi", i_gh, a) + np.cross(w, np.einsum("fij,fj->fi", i_gh, w))
+    return h_dot - np.cross(r_cog, weight)
+
+
+def required_moment_batch(rotation: ArrayLike, omega: ArrayLike, alpha: ArrayLike, segments: Sequence[Segment],
+                          gh_h: ArrayLike, gravity_m_s2: ArrayLike = 9.81) -> np.ndarray:
+    """:func:`required_moment` of B segments on one set of orientations, (B, F, 3) in N m.
+
+    ``rotation`` (F, 3, 3) is shared; ``omega`` and ``alpha`` are (F, 3) (shared) or (B, F, 3) (the
+    same angles at other speeds), ``gh_h`` is (B, 3), one GH centre per segment.  The same einsum
+    reductions with a batch index, so entry ``b`` equals ``required_moment(rotation, omega[b],
+    alpha[b], segments[b], gh_h[b], gravity_m_s2)`` bit for bit (tests/test_batch.py).
+    """
+    A = np.asarray(rotation, dtype=float)
+    gh = np.asarray(gh_h, dtype=float)
+    n_batch = len(segments)
+    w, a = (np.broadcast_to(np.asarray(x, dtype=float), (n_batch, A.shape[0], 3)) for x in (omega, alpha))
+    if A.ndim != 3 or A.shape[1:] != (3, 3) or gh.shape != (n_batch, 3):
+        raise InputError(f"expected rotation (F,3,3) and gh_h ({n_batch},3); got {A.shape}, {gh.shape}",
+                         field="kinematics")
+    for name, arr in (("rotation", A), ("omega", w), ("alpha", a)):
+        if not np.all(np.isfinite(arr)):
+            raise InputError("contains non-finite values", field=f"kinematics.{name}")
+    inertia = np.stack([inertia_about_gh(s, g) for s, g in zip(segments, gh, strict=True)])
+    i_gh = np.einsum("fij,bjk,flk->bfil", A, inertia, A)
+    r_cog = -np.einsum("fij,bj->bfi", A, gh)
+    weight = np.array([s.mass for s in segments])[:, None, None] * gravity_vector(gravity_m_s2)   # (B, 1 or F, 3)
+    h_dot = np.einsum("bfij,bfj->bfi", i_gh, a) + np.cross(w, np.einsum("bfij,bfj->bfi", i_gh, w))
     return h_dot - np.cross(r_cog, weight)
 
 

@@ -27,7 +27,7 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from msk_pipeline.core import hill as hill_model
-from msk_pipeline.core.dynamics import joint_reaction_force, required_moment
+from msk_pipeline.core.dynamics import joint_reaction_force, required_moment, required_moment_batch
 from msk_pipeline.core.model import HillParameters, ShoulderModel
 from msk_pipeline.core.optimisation import OptimisationResult, static_optimisation
 from msk_pipeline.core.segments import DistalLoads
@@ -312,8 +312,8 @@ def muscle_forces_batch(models: Sequence[ShoulderModel], time_s: ArrayLike, rota
     else:
         passive = np.zeros_like(L)
         damping = np.zeros_like(L)
-    m_req = np.stack([required_moment(rotation, ob, lb, m.segment, m.gh_h, gravity_m_s2)
-                      for m, ob, lb in zip(models, oms, als, strict=True)])
+    m_req = required_moment_batch(rotation, oms, als, [m.segment for m in models], np.stack([m.gh_h for m in models]),
+                                  gravity_m_s2)
     pcsa = np.repeat(np.stack([m.pcsa for m in models]), n_frames, axis=0)      # (B F, n)
     frames = n_batch * n_frames
     ax = None if axis is None else np.broadcast_to(np.asarray(axis, dtype=float), (n_batch, n_frames, 3)

@@ -51,7 +51,8 @@ def simulate_forces_batch(run: Run, models: Sequence[ShoulderModel],
     d = run.config.dynamics
     n_batch = len(models)
     runs = [run] * n_batch if runs is None else list(runs)
-    if len(runs) != n_batch or any(batch_key(r.config) != batch_key(run.config) for r in runs):
+    key = batch_key(run.config)
+    if len(runs) != n_batch or any(r.config is not run.config and batch_key(r.config) != key for r in runs):
         raise NotBatchable("the runs of a batch may differ in the cost exponent and the duration only")
     kin = kinematics_of(run)
     kins = [kinematics_of(r) for r in runs]

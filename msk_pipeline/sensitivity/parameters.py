@@ -364,18 +364,19 @@ def with_movement(run: Run, kind: str | None) -> Run:
 def force_summaries(forces: np.ndarray, part_index: np.ndarray, n_parts: int) -> np.ndarray:
     """Peak and mean over frames of each line's force and each part's total force.
 
-    ``forces`` is (F, n) in N; returns (2, n + n_parts): row 0 the peak, row 1 the mean.
+    ``forces`` is (F, n) in N; returns (2, n + n_parts): row 0 the peak, row 1 the mean
+    (or (B, F, n) -> (B, 2, n + n_parts): the same for each of B evaluations, bit for bit).
 
     >>> f = np.array([[1.0, 2.0, 0.0], [3.0, 0.0, 1.0]])
     >>> force_summaries(f, np.array([0, 0, 1]), 2).tolist()
     [[3.0, 2.0, 1.0, 3.0, 1.0], [2.0, 1.0, 0.5, 3.0, 0.5]]
     """
     f = np.asarray(forces, dtype=float)
-    onehot = np.zeros((f.shape[1], n_parts))
-    onehot[np.arange(f.shape[1]), part_index] = 1.0
+    onehot = np.zeros((f.shape[-1], n_parts))
+    onehot[np.arange(f.shape[-1]), part_index] = 1.0
     parts = f @ onehot
-    both = np.concatenate([f, parts], axis=1)
-    return np.stack([both.max(axis=0), both.mean(axis=0)])
+    both = np.concatenate([f, parts], axis=-1)
+    return np.stack([both.max(axis=-2), both.mean(axis=-2)], axis=-2)
 
 
 def forces_of(result, kind: str = "total") -> np.ndarray:
@@ -448,15 +449,17 @@ class ModelFunction:
         return self._summaries(ids, *(forces_of(result, kind) for kind in FORCES))
 
     def _summaries(self, ids: tuple[str, ...], *forces: np.ndarray) -> np.ndarray:
+        """The output of one evaluation from its forces (F, n) of each kind of :data:`FORCES` (or of B
+        evaluations from (B, F, n) forces: (B, ...), each as it would be alone)."""
         out = []
         for kind, f in zip(FORCES, forces, strict=True):
-            if ids != self.line_ids or f.ndim != 2 or f.shape[1] != len(self.line_ids):
+            if ids != self.line_ids or f.ndim not in (2, 3) or f.shape[-1] != len(self.line_ids):
                 raise MskError(f"evaluation returned lines {ids} / {kind} forces {f.shape}, expected "
                                f"{len(self.line_ids)} lines {self.line_ids}")
             if not np.all(np.isfinite(f)):
                 raise MskError(f"evaluation returned non-finite {kind} forces")
             out.append(force_summaries(f, self.part_index, len(self.part_ids)))
-        return np.stack(out)
+        return np.stack(out, axis=-3)
 
     def evaluate_batch(self, X: np.ndarray) -> tuple[np.ndarray, list[str]]:
         """Outputs of every row of ``X`` (NaN where it failed) and the error of each ('' if none).
@@ -476,20 +479,24 @@ class ModelFunction:
         built, alone, errors = self._models(X)
         groups: dict[tuple, list[tuple[int, Run, Any]]] = {}
         configs: list[RunConfig] = []
+        seen: dict[int, int] = {}                # id of a row's config -> its index in configs
         for i, run, model in sorted(built, key=lambda r: r[0]):
-            same = batch_key(run.config)         # rows differing in cost exponent / duration share a batch
-            c = next((k for k, cfg in enumerate(configs) if cfg == same), None)
+            c = seen.get(id(run.config))
             if c is None:
-                configs.append(same)
-                c = len(configs) - 1
+                same = batch_key(run.config)     # rows differing in cost exponent / duration share a batch
+                c = next((k for k, cfg in enumerate(configs) if cfg == same), None)
+                if c is None:
+                    configs.append(same)
+                    c = len(configs) - 1
+                seen[id(run.config)] = c
             e = model.bone_ellipse
             key = (c, model.line_ids, model.gh_h.tobytes(), np.asarray(e.center).tobytes(), e.a, e.b)
             groups.setdefault(key, []).append((i, run, model))
         for members in groups.values():
             try:
                 res = simulate_forces_batch(members[0][1], [m for _, _, m in members], [r for _, r, _ in members])
-                for b, (i, _, model) in enumerate(members):
-                    y[i] = self._summaries(model.line_ids, res.total_force_n[b], res.active_force_n[b])
+                y[[i for i, _, _ in members]] = self._summaries(members[0][2].line_ids, res.total_force_n,
+                                                                 res.active_force_n)
             except Exception:   # noqa: BLE001 - evaluated row by row below, each with its own error
                 alone += [i for i, _, _ in members]
         for i in sorted(alone):
