@@ -1,8 +1,9 @@
 """Compiled kernel of :func:`msk_pipeline.core.optimisation._interior_point` (numba, extra ``fast``).
 
-The same primal-dual interior point, one frame at a time in a loop over frames, with every
-sum taken in the numpy path's order (lines one by one, moment components one by one), so
-that the arithmetic is the numpy path's operation for operation and the results are the same
+The same primal-dual interior point, on blocks of :data:`BLOCK` frames side by side (the loops
+over a block's frames innermost, so that they vectorise), with every sum of a frame taken in
+the numpy path's order (lines one by one, moment components one by one), so that each frame's
+arithmetic is the numpy path's operation for operation and the results are the same
 bits (tests/test_optimisation_backends.py).  Both write the Mehrotra centring ``(mu_aff / mu)^3``
 as two products.  A general power ``x ** e`` would not match: numpy evaluates it with its own
 vectorised routine, the kernel with the C library's ``pow``, and they differ in the last bit;
@@ -49,101 +50,61 @@ def _power(x: float, e: float) -> float:
     return math.pow(x, e)
 
 
-@njit(cache=True, error_model="numpy")
-def _derivatives(x: np.ndarray, p: float, d1: np.ndarray, d2: np.ndarray) -> None:
-    """First and second derivative of x^p into d1, d2 (``optimisation._cost_derivatives``)."""
-    for i in range(x.size):
-        xi = x[i]
-        if p == 2.0:
-            d1[i] = 2.0 * xi
-            d2[i] = 2.0
-        elif p == 3.0:
-            d1[i] = 3.0 * xi * xi
-            d2[i] = 6.0 * xi
-        else:
-            xp2 = _power(xi, p - 2.0)
-            d1[i] = p * xi * xp2
-            d2[i] = (p * (p - 1.0)) * xp2
+#: Frames solved side by side: the loops over a block's frames are innermost and vectorise (each
+#: frame's arithmetic stays its own, in the same order), hiding the latency of the sums over lines.
+BLOCK = 16
 
 
 @njit(cache=True, error_model="numpy")
-def _direction(v: np.ndarray, z: np.ndarray, zv: np.ndarray, r_d: np.ndarray, r_p: np.ndarray, Bk: np.ndarray,
-               BD: np.ndarray, Dinv: np.ndarray, chol: np.ndarray, target: np.ndarray,
-               dv: np.ndarray, dlam: np.ndarray, dz: np.ndarray, g: np.ndarray, rhs: np.ndarray) -> None:
-    """(dv, dlam, dz) towards the complementarity ``target`` (``optimisation._Newton.direction``)."""
-    k, n = Bk.shape
-    for s in range(2):
-        for i in range(n):
-            dz[s, i] = target[s, i] / v[s, i] - z[s, i]        # w, turned into dz below
+def _derivatives(v: np.ndarray, p: float, d1: np.ndarray, d2: np.ndarray) -> None:
+    """First and second derivative of x^p (x = v[0]) into d1, d2 (``optimisation._cost_derivatives``)."""
+    n, W = d1.shape
     for i in range(n):
-        g[i] = dz[0, i] - dz[1, i] - r_d[i]
-    for j in range(k):
-        acc = BD[j, 0] * g[0]
-        for i in range(1, n):
-            acc = acc + BD[j, i] * g[i]
-        rhs[j] = r_p[j] - acc
-    if k == 1:
-        dlam[0] = rhs[0] * chol[0]
-    else:
-        i00, l10, l20, i11, l21, i22 = chol[0], chol[1], chol[2], chol[3], chol[4], chol[5]
-        y0 = rhs[0] * i00
-        y1 = (rhs[1] - l10 * y0) * i11
-        z2 = (rhs[2] - l20 * y0 - l21 * y1) * i22 * i22
-        z1 = (y1 - l21 * z2) * i11
-        dlam[0] = (y0 - l10 * z1 - l20 * z2) * i00
-        dlam[1] = z1
-        dlam[2] = z2
-    for i in range(n):
-        acc = Bk[0, i] * dlam[0]
-        for j in range(1, k):
-            acc = acc + Bk[j, i] * dlam[j]
-        dx = (g[i] + acc) * Dinv[i]
-        dv[0, i] = dx
-        dv[1, i] = -dx
-        for s in range(2):
-            dz[s, i] = dz[s, i] - zv[s, i] * dv[s, i]
-
-
-@njit(cache=True, error_model="numpy")
-def _max_step(v: np.ndarray, z: np.ndarray, dv: np.ndarray, dz: np.ndarray, frac: float) -> float:
-    """The largest step (at most 1) keeping v and z positive (``_Newton.max_step``)."""
-    a = dv[0, 0] / v[0, 0]
-    b = dz[0, 0] / z[0, 0]
-    for s in range(2):
-        for i in range(v.shape[1]):
-            a = _min(a, dv[s, i] / v[s, i])
-            b = _min(b, dz[s, i] / z[s, i])
-    return _min(1.0, frac / _max(-_min(a, b), 1e-300))
+        for w in range(W):
+            xi = v[0, i, w]
+            if p == 2.0:
+                d1[i, w] = 2.0 * xi
+                d2[i, w] = 2.0
+            elif p == 3.0:
+                d1[i, w] = 3.0 * xi * xi
+                d2[i, w] = 6.0 * xi
+            else:
+                xp2 = _power(xi, p - 2.0)
+                d1[i, w] = p * xi * xp2
+                d2[i, w] = (p * (p - 1.0)) * xp2
 
 
 @njit(cache=True, error_model="numpy")
 def _residuals(Bk: np.ndarray, b: np.ndarray, v: np.ndarray, z: np.ndarray, lam: np.ndarray, d1: np.ndarray,
-               inv2w: float, r_d: np.ndarray, r_p: np.ndarray) -> tuple[float, float, float, float]:
-    """Dual and primal residuals into r_d, r_p; returns max |r_d|, max |r_p|, mu and max z."""
-    k, n = Bk.shape
-    x = v[0]
-    rd_max = 0.0
+               inv2w: float, r_d: np.ndarray, r_p: np.ndarray, rd_max: np.ndarray, rp_max: np.ndarray,
+               mu: np.ndarray, zmax: np.ndarray) -> None:
+    """Dual and primal residuals into r_d, r_p; max |r_d|, max |r_p|, sum v z and max z per frame."""
+    k, n, W = Bk.shape
     for i in range(n):
-        acc = Bk[0, i] * lam[0]
-        for j in range(1, k):
-            acc = acc + Bk[j, i] * lam[j]
-        r_d[i] = d1[i] - acc - z[0, i] + z[1, i]
-        rd_max = _max(rd_max, abs(r_d[i])) if i else abs(r_d[i])
-    rp_max = 0.0
+        for w in range(W):
+            acc = Bk[0, i, w] * lam[0, w]
+            for j in range(1, k):
+                acc = acc + Bk[j, i, w] * lam[j, w]
+            r_d[i, w] = d1[i, w] - acc - z[0, i, w] + z[1, i, w]
+            rd_max[w] = _max(rd_max[w], abs(r_d[i, w])) if i else abs(r_d[i, w])
     for j in range(k):
-        acc = Bk[j, 0] * x[0]
+        for w in range(W):
+            r_p[j, w] = Bk[j, 0, w] * v[0, 0, w]
         for i in range(1, n):
-            acc = acc + Bk[j, i] * x[i]
-        r_p[j] = b[j] - acc - inv2w * lam[j]
-        rp_max = _max(rp_max, abs(r_p[j])) if j else abs(r_p[j])
-    mu = v[0, 0] * z[0, 0]
-    zmax = z[0, 0]
+            for w in range(W):
+                r_p[j, w] = r_p[j, w] + Bk[j, i, w] * v[0, i, w]
+        for w in range(W):
+            r_p[j, w] = b[j, w] - r_p[j, w] - inv2w * lam[j, w]
+            rp_max[w] = _max(rp_max[w], abs(r_p[j, w])) if j else abs(r_p[j, w])
+    for w in range(W):
+        mu[w] = v[0, 0, w] * z[0, 0, w]
+        zmax[w] = z[0, 0, w]
     for s in range(2):
         for i in range(n):
-            if s or i:
-                mu = mu + v[s, i] * z[s, i]
-            zmax = _max(zmax, z[s, i])
-    return rd_max, rp_max, mu, zmax
+            for w in range(W):
+                if s or i:
+                    mu[w] = mu[w] + v[s, i, w] * z[s, i, w]
+                zmax[w] = _max(zmax[w], z[s, i, w])
 
 
 @njit(cache=True, error_model="numpy")
@@ -151,53 +112,125 @@ def _factorise(Bk: np.ndarray, v: np.ndarray, z: np.ndarray, d2: np.ndarray, inv
                Dinv: np.ndarray, BD: np.ndarray, S: np.ndarray, chol: np.ndarray) -> None:
     """zv, Dinv, BD and the Cholesky factors of the Schur complement (``optimisation._schur``,
     ``_cholesky_solver``) into chol: 1 / S for k = 1, else (i00, l10, l20, i11, l21, i22)."""
-    k, n = Bk.shape
+    k, n, W = Bk.shape
     for s in range(2):
         for i in range(n):
-            zv[s, i] = z[s, i] / v[s, i]
+            for w in range(W):
+                zv[s, i, w] = z[s, i, w] / v[s, i, w]
     for i in range(n):
-        Dinv[i] = 1.0 / (d2[i] + zv[0, i] + zv[1, i])
+        for w in range(W):
+            Dinv[i, w] = 1.0 / (d2[i, w] + zv[0, i, w] + zv[1, i, w])
         for j in range(k):
-            BD[j, i] = Bk[j, i] * Dinv[i]
+            for w in range(W):
+                BD[j, i, w] = Bk[j, i, w] * Dinv[i, w]
     for a in range(k):
-        for b in range(a, k):
-            acc = BD[a, 0] * Bk[b, 0]
+        for c in range(a, k):
+            for w in range(W):
+                S[a, c, w] = BD[a, 0, w] * Bk[c, 0, w]
             for i in range(1, n):
-                acc = acc + BD[a, i] * Bk[b, i]
-            S[a, b] = acc
-            S[b, a] = acc
-    smax = abs(S[0, 0])
-    for a in range(1, k):
-        smax = _max(smax, abs(S[a, a]))
-    floor = 1e-13 * smax + inv2w
-    for a in range(k):
-        S[a, a] = S[a, a] + floor
-    if k == 1:
-        chol[0] = 1.0 / S[0, 0]
-        return
-    l00 = math.sqrt(S[0, 0])
-    i00 = 1.0 / l00
-    l10 = S[1, 0] * i00
-    l20 = S[2, 0] * i00
-    l11 = math.sqrt(_max(S[1, 1] - l10 * l10, 1e-300))
-    i11 = 1.0 / l11
-    l21 = (S[2, 1] - l20 * l10) * i11
-    i22 = 1.0 / math.sqrt(_max(S[2, 2] - l20 * l20 - l21 * l21, 1e-300))
-    chol[0], chol[1], chol[2], chol[3], chol[4], chol[5] = i00, l10, l20, i11, l21, i22
+                for w in range(W):
+                    S[a, c, w] = S[a, c, w] + BD[a, i, w] * Bk[c, i, w]
+            for w in range(W):
+                S[c, a, w] = S[a, c, w]
+    for w in range(W):
+        smax = abs(S[0, 0, w])
+        for a in range(1, k):
+            smax = _max(smax, abs(S[a, a, w]))
+        floor = 1e-13 * smax + inv2w
+        for a in range(k):
+            S[a, a, w] = S[a, a, w] + floor
+        if k == 1:
+            chol[0, w] = 1.0 / S[0, 0, w]
+            continue
+        l00 = math.sqrt(S[0, 0, w])
+        i00 = 1.0 / l00
+        l10 = S[1, 0, w] * i00
+        l20 = S[2, 0, w] * i00
+        l11 = math.sqrt(_max(S[1, 1, w] - l10 * l10, 1e-300))
+        i11 = 1.0 / l11
+        l21 = (S[2, 1, w] - l20 * l10) * i11
+        i22 = 1.0 / math.sqrt(_max(S[2, 2, w] - l20 * l20 - l21 * l21, 1e-300))
+        chol[0, w], chol[1, w], chol[2, w], chol[3, w], chol[4, w], chol[5, w] = i00, l10, l20, i11, l21, i22
 
 
 @njit(cache=True, error_model="numpy")
-def _centring(v: np.ndarray, z: np.ndarray, dv: np.ndarray, dz: np.ndarray, alpha: float, mu: float,
-              inv_two_n: float, sigma_min: float) -> float:
-    """Mehrotra's centring target sigma mu from the affine step (kept above sigma_min mu)."""
-    mu_aff = (v[0, 0] + alpha * dv[0, 0]) * (z[0, 0] + alpha * dz[0, 0])
+def _direction(v: np.ndarray, z: np.ndarray, zv: np.ndarray, r_d: np.ndarray, r_p: np.ndarray, Bk: np.ndarray,
+               BD: np.ndarray, Dinv: np.ndarray, chol: np.ndarray, target: np.ndarray,
+               dv: np.ndarray, dlam: np.ndarray, dz: np.ndarray, g: np.ndarray, rhs: np.ndarray) -> None:
+    """(dv, dlam, dz) towards the complementarity ``target`` (``optimisation._Newton.direction``)."""
+    k, n, W = Bk.shape
     for s in range(2):
-        for i in range(v.shape[1]):
+        for i in range(n):
+            for w in range(W):
+                dz[s, i, w] = target[s, i, w] / v[s, i, w] - z[s, i, w]        # w, turned into dz below
+    for i in range(n):
+        for w in range(W):
+            g[i, w] = dz[0, i, w] - dz[1, i, w] - r_d[i, w]
+    for j in range(k):
+        for w in range(W):
+            rhs[j, w] = BD[j, 0, w] * g[0, w]
+        for i in range(1, n):
+            for w in range(W):
+                rhs[j, w] = rhs[j, w] + BD[j, i, w] * g[i, w]
+        for w in range(W):
+            rhs[j, w] = r_p[j, w] - rhs[j, w]
+    for w in range(W):
+        if k == 1:
+            dlam[0, w] = rhs[0, w] * chol[0, w]
+        else:
+            i00, l10, l20, i11, l21, i22 = chol[0, w], chol[1, w], chol[2, w], chol[3, w], chol[4, w], chol[5, w]
+            y0 = rhs[0, w] * i00
+            y1 = (rhs[1, w] - l10 * y0) * i11
+            z2 = (rhs[2, w] - l20 * y0 - l21 * y1) * i22 * i22
+            z1 = (y1 - l21 * z2) * i11
+            dlam[0, w] = (y0 - l10 * z1 - l20 * z2) * i00
+            dlam[1, w] = z1
+            dlam[2, w] = z2
+    for i in range(n):
+        for w in range(W):
+            acc = Bk[0, i, w] * dlam[0, w]
+            for j in range(1, k):
+                acc = acc + Bk[j, i, w] * dlam[j, w]
+            dx = (g[i, w] + acc) * Dinv[i, w]
+            dv[0, i, w] = dx
+            dv[1, i, w] = -dx
+            dz[0, i, w] = dz[0, i, w] - zv[0, i, w] * dx
+            dz[1, i, w] = dz[1, i, w] - zv[1, i, w] * -dx
+
+
+@njit(cache=True, error_model="numpy")
+def _max_step(v: np.ndarray, z: np.ndarray, dv: np.ndarray, dz: np.ndarray, frac: float, out: np.ndarray,
+              a: np.ndarray, b: np.ndarray) -> None:
+    """The largest step (at most 1) keeping v and z positive (``_Newton.max_step``), per frame into out."""
+    n, W = v.shape[1], v.shape[2]
+    for w in range(W):
+        a[w] = dv[0, 0, w] / v[0, 0, w]
+        b[w] = dz[0, 0, w] / z[0, 0, w]
+    for s in range(2):
+        for i in range(n):
+            for w in range(W):
+                a[w] = _min(a[w], dv[s, i, w] / v[s, i, w])
+                b[w] = _min(b[w], dz[s, i, w] / z[s, i, w])
+    for w in range(W):
+        out[w] = _min(1.0, frac / _max(-_min(a[w], b[w]), 1e-300))
+
+
+@njit(cache=True, error_model="numpy")
+def _centring(v: np.ndarray, z: np.ndarray, dv: np.ndarray, dz: np.ndarray, alpha: np.ndarray, mu: np.ndarray,
+              inv_two_n: float, sigma_min: float, out: np.ndarray) -> None:
+    """Mehrotra's centring target sigma mu from the affine step (kept above sigma_min mu), per frame."""
+    n, W = v.shape[1], v.shape[2]
+    for w in range(W):
+        out[w] = (v[0, 0, w] + alpha[w] * dv[0, 0, w]) * (z[0, 0, w] + alpha[w] * dz[0, 0, w])
+    for s in range(2):
+        for i in range(n):
             if s or i:
-                mu_aff = mu_aff + (v[s, i] + alpha * dv[s, i]) * (z[s, i] + alpha * dz[s, i])
-    ratio = mu_aff * inv_two_n / _max(mu, 1e-300)
-    ratio = ratio if ratio != ratio else min(max(ratio, 0.0), 1.0)
-    return _max(ratio * ratio * ratio, sigma_min) * mu
+                for w in range(W):
+                    out[w] = out[w] + (v[s, i, w] + alpha[w] * dv[s, i, w]) * (z[s, i, w] + alpha[w] * dz[s, i, w])
+    for w in range(W):
+        ratio = out[w] * inv_two_n / _max(mu[w], 1e-300)
+        ratio = ratio if ratio != ratio else min(max(ratio, 0.0), 1.0)
+        out[w] = _max(ratio * ratio * ratio, sigma_min) * mu[w]
 
 
 @njit(cache=True, error_model="numpy")
@@ -205,54 +238,87 @@ def interior_point_frames(Bf: np.ndarray, bf: np.ndarray, uf: np.ndarray, p: flo
                           tol_p: np.ndarray, tol_d: float, tol_mu: float, max_iter: int, start: float,
                           sigma_min: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Interior point of every frame: Bf (F, k, n) with dead lines zeroed, bf (F, k), uf (F, n)
-    (dead lines 1).  Returns v (F, 2, n), z (F, 2, n), lam (F, k), iterations (F,), converged (F,)."""
+    (dead lines 1).  Returns v (F, 2, n), z (F, 2, n), lam (F, k), iterations (F,), converged (F,).
+
+    Frames go in blocks of :data:`BLOCK` (the last block padded with copies of the last frame); a
+    frame that has converged keeps its state while the others of its block go on."""
     F, k, n = Bf.shape
+    W = BLOCK
     v_out = np.empty((F, 2, n))
     z_out = np.empty((F, 2, n))
     lam_out = np.empty((F, k))
     iters = np.zeros(F, dtype=np.int64)
     conv_out = np.zeros(F, dtype=np.bool_)
     inv_two_n = 0.5 / n
-    v, z, zv, dv, dz, target = np.empty((6, 2, n))
-    d1, d2, r_d, Dinv, g = np.empty((5, n))
-    BD = np.empty((k, n))
-    lam, r_p, dlam, rhs = np.empty((4, k))
-    S = np.empty((3, 3))
-    chol = np.empty(6)
-    for f in range(F):
-        Bk = Bf[f]
-        for i in range(n):
-            v[0, i] = start * uf[f, i]
-            v[1, i] = (1.0 - start) * uf[f, i]
+    # one C-contiguous array each (views of a stacked array would not be typed contiguous)
+    v, z, zv, dv, dz, target = np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W))
+    d1, d2, r_d, Dinv, g = np.empty((n, W)), np.empty((n, W)), np.empty((n, W)), np.empty((n, W)), np.empty((n, W))
+    Bk, BD = np.empty((k, n, W)), np.empty((k, n, W))
+    bk, lam, r_p, dlam, rhs = np.empty((k, W)), np.empty((k, W)), np.empty((k, W)), np.empty((k, W)), np.empty((k, W))
+    S = np.empty((3, 3, W))
+    chol = np.empty((6, W))
+    rd_max, rp_max, mu, zmax, alpha, sigma_mu, tp, ta, tb = (np.empty(W), np.empty(W), np.empty(W), np.empty(W),
+                                                            np.empty(W), np.empty(W), np.empty(W), np.empty(W),
+                                                            np.empty(W))
+    done = np.zeros(W, dtype=np.bool_)
+    for f0 in range(0, F, W):
+        for w in range(W):
+            f = min(f0 + w, F - 1)
+            for j in range(k):
+                bk[j, w] = bf[f, j]
+                for i in range(n):
+                    Bk[j, i, w] = Bf[f, j, i]
+            for i in range(n):
+                v[0, i, w] = start * uf[f, i]
+                v[1, i, w] = (1.0 - start) * uf[f, i]
+            tp[w] = tol_p[f]
+            done[w] = f0 + w >= F                  # padding: never reported
         z[:] = 1.0
         lam[:] = 0.0
         steps = 0
         for _ in range(max_iter):
-            _derivatives(v[0], p, d1, d2)
-            rd_max, rp_max, mu, zmax = _residuals(Bk, bf[f], v, z, lam, d1, inv2w, r_d, r_p)
-            mu = mu * inv_two_n
-            scale_d = 1.0 + zmax
-            if rd_max <= tol_d * scale_d and mu <= tol_mu * scale_d and rp_max <= tol_p[f]:
-                conv_out[f] = True
+            _derivatives(v, p, d1, d2)
+            _residuals(Bk, bk, v, z, lam, d1, inv2w, r_d, r_p, rd_max, rp_max, mu, zmax)
+            for w in range(W):
+                mu[w] = mu[w] * inv_two_n
+                scale_d = 1.0 + zmax[w]
+                if not done[w] and rd_max[w] <= tol_d * scale_d and mu[w] <= tol_mu * scale_d and rp_max[w] <= tp[w]:
+                    done[w] = True
+                    f = f0 + w
+                    conv_out[f] = True
+                    iters[f] = steps
+                    v_out[f] = v[:, :, w]
+                    z_out[f] = z[:, :, w]
+                    lam_out[f] = lam[:, w]
+            if done.all():
                 break
             _factorise(Bk, v, z, d2, inv2w, zv, Dinv, BD, S, chol)
             target[:] = 0.0                                               # predictor (affine)
             _direction(v, z, zv, r_d, r_p, Bk, BD, Dinv, chol, target, dv, dlam, dz, g, rhs)
-            sigma_mu = _centring(v, z, dv, dz, _max_step(v, z, dv, dz, 1.0), mu, inv_two_n, sigma_min)
+            _max_step(v, z, dv, dz, 1.0, alpha, ta, tb)
+            _centring(v, z, dv, dz, alpha, mu, inv_two_n, sigma_min, sigma_mu)
             for s in range(2):
                 for i in range(n):
-                    target[s, i] = sigma_mu - dv[s, i] * dz[s, i]
+                    for w in range(W):
+                        target[s, i, w] = sigma_mu[w] - dv[s, i, w] * dz[s, i, w]
             _direction(v, z, zv, r_d, r_p, Bk, BD, Dinv, chol, target, dv, dlam, dz, g, rhs)   # corrector
-            alpha = _max_step(v, z, dv, dz, 0.995)
+            _max_step(v, z, dv, dz, 0.995, alpha, ta, tb)
             for s in range(2):
                 for i in range(n):
-                    v[s, i] = v[s, i] + alpha * dv[s, i]
-                    z[s, i] = z[s, i] + alpha * dz[s, i]
+                    for w in range(W):
+                        if not done[w]:
+                            v[s, i, w] = v[s, i, w] + alpha[w] * dv[s, i, w]
+                            z[s, i, w] = z[s, i, w] + alpha[w] * dz[s, i, w]
             for j in range(k):
-                lam[j] = lam[j] + alpha * dlam[j]
+                for w in range(W):
+                    if not done[w]:
+                        lam[j, w] = lam[j, w] + alpha[w] * dlam[j, w]
             steps += 1
-        v_out[f] = v
-        z_out[f] = z
-        lam_out[f] = lam
-        iters[f] = steps
+        for w in range(W):
+            f = f0 + w
+            if not done[w]:
+                iters[f] = steps
+                v_out[f] = v[:, :, w]
+                z_out[f] = z[:, :, w]
+                lam_out[f] = lam[:, w]
     return v_out, z_out, lam_out, iters, conv_out
