@@ -181,3 +181,33 @@ def test_reused_kinematics_and_rest_lengths_follow_the_model():
     assert kin is movement_kinematics("abduction", stop_deg=90.0, step_deg=1.0)
     with pytest.raises(ValueError):
         kin.omega[0, 0] = 1.0
+
+
+def test_required_moment_batch_equals_each_segment_alone():
+    """Segments with other masses, inertias and GH centres, shared or own speeds, gravity as a number
+    or one vector per frame: every entry is the single-segment moment, bit for bit; and it is not the
+    moment of the first segment (the batch index reaches every factor)."""
+    from scipy.spatial.transform import Rotation
+
+    from msk_pipeline.core.dynamics import required_moment, required_moment_batch
+    from msk_pipeline.core.model import Segment
+
+    rng = np.random.default_rng(4)
+    n_batch, frames = 5, 37
+    rot = Rotation.random(frames, random_state=5).as_matrix()
+    segments = [Segment(mass=2.5 + rng.random(), inertia_cog=np.diag(rng.uniform(0.005, 0.03, 3)))
+                for _ in range(n_batch)]
+    gh = rng.normal(scale=0.05, size=(n_batch, 3))
+    own = rng.normal(size=(2, n_batch, frames, 3))
+    per_frame_g = rng.normal(size=(frames, 3)) * 9.81
+    for omega, alpha in ((own[0], own[1]), (own[0, 0], own[1, 0])):
+        for g in (9.81, per_frame_g):
+            got = required_moment_batch(rot, omega, alpha, segments, gh, g)
+            assert got.shape == (n_batch, frames, 3)
+            for b in range(n_batch):
+                one = required_moment(rot, omega[b] if omega.ndim == 3 else omega,
+                                      alpha[b] if alpha.ndim == 3 else alpha, segments[b], gh[b], g)
+                assert got[b].tobytes() == one.tobytes()
+            assert not np.allclose(got[1], got[0])
+    with pytest.raises(InputError):
+        required_moment_batch(rot, own[0], own[1], segments, gh[:2])

@@ -132,6 +132,13 @@ def _factorise(Bk: np.ndarray, v: np.ndarray, z: np.ndarray, d2: np.ndarray, inv
                     S[a, c, w] = S[a, c, w] + BD[a, i, w] * Bk[c, i, w]
             for w in range(W):
                 S[c, a, w] = S[a, c, w]
+    _cholesky(S, k, inv2w, chol)
+
+
+@njit(cache=True, error_model="numpy")
+def _cholesky(S: np.ndarray, k: int, inv2w: float, chol: np.ndarray) -> None:
+    """The floor on the diagonal of each frame's k x k system S and its Cholesky factors into chol."""
+    W = S.shape[2]
     for w in range(W):
         smax = abs(S[0, 0, w])
         for a in range(1, k):
@@ -174,18 +181,7 @@ def _direction(v: np.ndarray, z: np.ndarray, zv: np.ndarray, r_d: np.ndarray, r_
                 rhs[j, w] = rhs[j, w] + BD[j, i, w] * g[i, w]
         for w in range(W):
             rhs[j, w] = r_p[j, w] - rhs[j, w]
-    for w in range(W):
-        if k == 1:
-            dlam[0, w] = rhs[0, w] * chol[0, w]
-        else:
-            i00, l10, l20, i11, l21, i22 = chol[0, w], chol[1, w], chol[2, w], chol[3, w], chol[4, w], chol[5, w]
-            y0 = rhs[0, w] * i00
-            y1 = (rhs[1, w] - l10 * y0) * i11
-            z2 = (rhs[2, w] - l20 * y0 - l21 * y1) * i22 * i22
-            z1 = (y1 - l21 * z2) * i11
-            dlam[0, w] = (y0 - l10 * z1 - l20 * z2) * i00
-            dlam[1, w] = z1
-            dlam[2, w] = z2
+    _solve(chol, rhs, dlam)
     for i in range(n):
         for w in range(W):
             acc = Bk[0, i, w] * dlam[0, w]
@@ -196,6 +192,24 @@ def _direction(v: np.ndarray, z: np.ndarray, zv: np.ndarray, r_d: np.ndarray, r_
             dv[1, i, w] = -dx
             dz[0, i, w] = dz[0, i, w] - zv[0, i, w] * dx
             dz[1, i, w] = dz[1, i, w] - zv[1, i, w] * -dx
+
+
+@njit(cache=True, error_model="numpy")
+def _solve(chol: np.ndarray, rhs: np.ndarray, dlam: np.ndarray) -> None:
+    """dlam = S^-1 rhs per frame by the factors of :func:`_cholesky` (forward and back substitution)."""
+    k, W = rhs.shape
+    for w in range(W):
+        if k == 1:
+            dlam[0, w] = rhs[0, w] * chol[0, w]
+            continue
+        i00, l10, l20, i11, l21, i22 = chol[0, w], chol[1, w], chol[2, w], chol[3, w], chol[4, w], chol[5, w]
+        y0 = rhs[0, w] * i00
+        y1 = (rhs[1, w] - l10 * y0) * i11
+        z2 = (rhs[2, w] - l20 * y0 - l21 * y1) * i22 * i22
+        z1 = (y1 - l21 * z2) * i11
+        dlam[0, w] = (y0 - l10 * z1 - l20 * z2) * i00
+        dlam[1, w] = z1
+        dlam[2, w] = z2
 
 
 @njit(cache=True, error_model="numpy")
@@ -234,6 +248,51 @@ def _centring(v: np.ndarray, z: np.ndarray, dv: np.ndarray, dz: np.ndarray, alph
 
 
 @njit(cache=True, error_model="numpy")
+def _load(Bf: np.ndarray, bf: np.ndarray, uf: np.ndarray, tol_p: np.ndarray, f0: int, start: float, Bk: np.ndarray,
+          bk: np.ndarray, v: np.ndarray, z: np.ndarray, lam: np.ndarray, tp: np.ndarray, done: np.ndarray) -> None:
+    """The block of frames from f0 (padded with copies of the last frame, marked done) and its start."""
+    F, k, n = Bf.shape
+    for w in range(Bk.shape[2]):
+        f = min(f0 + w, F - 1)
+        for j in range(k):
+            bk[j, w] = bf[f, j]
+            for i in range(n):
+                Bk[j, i, w] = Bf[f, j, i]
+        for i in range(n):
+            v[0, i, w] = start * uf[f, i]
+            v[1, i, w] = (1.0 - start) * uf[f, i]
+        tp[w] = tol_p[f]
+        done[w] = f0 + w >= F                  # padding: never reported
+    z[:] = 1.0
+    lam[:] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _store(f: int, w: int, v: np.ndarray, z: np.ndarray, lam: np.ndarray, v_out: np.ndarray, z_out: np.ndarray,
+           lam_out: np.ndarray) -> None:
+    v_out[f] = v[:, :, w]
+    z_out[f] = z[:, :, w]
+    lam_out[f] = lam[:, w]
+
+
+@njit(cache=True, error_model="numpy")
+def _update(v: np.ndarray, z: np.ndarray, lam: np.ndarray, dv: np.ndarray, dz: np.ndarray, dlam: np.ndarray,
+            alpha: np.ndarray, done: np.ndarray) -> None:
+    """One step of length alpha along (dv, dz, dlam) for the frames still iterating."""
+    n, W = v.shape[1], v.shape[2]
+    for s in range(2):
+        for i in range(n):
+            for w in range(W):
+                if not done[w]:
+                    v[s, i, w] = v[s, i, w] + alpha[w] * dv[s, i, w]
+                    z[s, i, w] = z[s, i, w] + alpha[w] * dz[s, i, w]
+    for j in range(lam.shape[0]):
+        for w in range(W):
+            if not done[w]:
+                lam[j, w] = lam[j, w] + alpha[w] * dlam[j, w]
+
+
+@njit(cache=True, error_model="numpy")
 def interior_point_frames(Bf: np.ndarray, bf: np.ndarray, uf: np.ndarray, p: float, inv2w: float,
                           tol_p: np.ndarray, tol_d: float, tol_mu: float, max_iter: int, start: float,
                           sigma_min: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -251,7 +310,8 @@ def interior_point_frames(Bf: np.ndarray, bf: np.ndarray, uf: np.ndarray, p: flo
     conv_out = np.zeros(F, dtype=np.bool_)
     inv_two_n = 0.5 / n
     # one C-contiguous array each (views of a stacked array would not be typed contiguous)
-    v, z, zv, dv, dz, target = np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W))
+    v, z, zv, dv, dz, target = (np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W)),
+                                np.empty((2, n, W)), np.empty((2, n, W)), np.empty((2, n, W)))
     d1, d2, r_d, Dinv, g = np.empty((n, W)), np.empty((n, W)), np.empty((n, W)), np.empty((n, W)), np.empty((n, W))
     Bk, BD = np.empty((k, n, W)), np.empty((k, n, W))
     bk, lam, r_p, dlam, rhs = np.empty((k, W)), np.empty((k, W)), np.empty((k, W)), np.empty((k, W)), np.empty((k, W))
@@ -262,19 +322,7 @@ def interior_point_frames(Bf: np.ndarray, bf: np.ndarray, uf: np.ndarray, p: flo
                                                             np.empty(W))
     done = np.zeros(W, dtype=np.bool_)
     for f0 in range(0, F, W):
-        for w in range(W):
-            f = min(f0 + w, F - 1)
-            for j in range(k):
-                bk[j, w] = bf[f, j]
-                for i in range(n):
-                    Bk[j, i, w] = Bf[f, j, i]
-            for i in range(n):
-                v[0, i, w] = start * uf[f, i]
-                v[1, i, w] = (1.0 - start) * uf[f, i]
-            tp[w] = tol_p[f]
-            done[w] = f0 + w >= F                  # padding: never reported
-        z[:] = 1.0
-        lam[:] = 0.0
+        _load(Bf, bf, uf, tol_p, f0, start, Bk, bk, v, z, lam, tp, done)
         steps = 0
         for _ in range(max_iter):
             _derivatives(v, p, d1, d2)
@@ -283,13 +331,9 @@ def interior_point_frames(Bf: np.ndarray, bf: np.ndarray, uf: np.ndarray, p: flo
                 mu[w] = mu[w] * inv_two_n
                 scale_d = 1.0 + zmax[w]
                 if not done[w] and rd_max[w] <= tol_d * scale_d and mu[w] <= tol_mu * scale_d and rp_max[w] <= tp[w]:
-                    done[w] = True
-                    f = f0 + w
-                    conv_out[f] = True
-                    iters[f] = steps
-                    v_out[f] = v[:, :, w]
-                    z_out[f] = z[:, :, w]
-                    lam_out[f] = lam[:, w]
+                    done[w] = conv_out[f0 + w] = True
+                    iters[f0 + w] = steps
+                    _store(f0 + w, w, v, z, lam, v_out, z_out, lam_out)
             if done.all():
                 break
             _factorise(Bk, v, z, d2, inv2w, zv, Dinv, BD, S, chol)
@@ -303,22 +347,10 @@ def interior_point_frames(Bf: np.ndarray, bf: np.ndarray, uf: np.ndarray, p: flo
                         target[s, i, w] = sigma_mu[w] - dv[s, i, w] * dz[s, i, w]
             _direction(v, z, zv, r_d, r_p, Bk, BD, Dinv, chol, target, dv, dlam, dz, g, rhs)   # corrector
             _max_step(v, z, dv, dz, 0.995, alpha, ta, tb)
-            for s in range(2):
-                for i in range(n):
-                    for w in range(W):
-                        if not done[w]:
-                            v[s, i, w] = v[s, i, w] + alpha[w] * dv[s, i, w]
-                            z[s, i, w] = z[s, i, w] + alpha[w] * dz[s, i, w]
-            for j in range(k):
-                for w in range(W):
-                    if not done[w]:
-                        lam[j, w] = lam[j, w] + alpha[w] * dlam[j, w]
+            _update(v, z, lam, dv, dz, dlam, alpha, done)
             steps += 1
         for w in range(W):
-            f = f0 + w
-            if not done[w]:
-                iters[f] = steps
-                v_out[f] = v[:, :, w]
-                z_out[f] = z[:, :, w]
-                lam_out[f] = lam[:, w]
+            if not done[w]:                    # still iterating after max_iter steps
+                iters[f0 + w] = steps
+                _store(f0 + w, w, v, z, lam, v_out, z_out, lam_out)
     return v_out, z_out, lam_out, iters, conv_out
