@@ -293,8 +293,18 @@ def muscle_forces_batch(models: Sequence[ShoulderModel], time_s: ArrayLike, rota
     ts = t if t.ndim == 2 else np.broadcast_to(t, (n_batch, *t.shape))
     oms = om if om.ndim == 3 else np.broadcast_to(om, (n_batch, *om.shape))
     als = al if al.ndim == 3 else np.broadcast_to(al, (n_batch, *al.shape))
-    for m, Lb, ab, tb, ob, lb in zip(models, L, a, ts, oms, als, strict=True):
-        _check(tb, rotation, ob, lb, Lb, ab, m.n_lines)
+    for name, arr in (("time_s", ts), ("omega", oms), ("alpha", als)):
+        if arr.shape[0] != n_batch:
+            raise InputError(f"expected one entry per model ({n_batch}), got shape {arr.shape}", field=name)
+    _check(ts[0], rotation, oms[0], als[0], L[0], a[0], n)          # shapes, the first model's grid and lengths
+    if any(m.n_lines != n for m in models):
+        raise InputError(f"expected models of {n} lines, got {[m.n_lines for m in models]}", field="models")
+    if not np.all(np.isfinite(ts)) or np.any(np.diff(ts, axis=-1) <= 0):
+        raise InputError("the time grids must be finite and strictly increasing", field="time_s")
+    if not np.all(np.isfinite(L)) or np.any(L <= 0):
+        bad = np.argwhere(~np.isfinite(L) | (L <= 0))[0].tolist()
+        raise InputError(f"line lengths must be positive and finite; bad (model, frame, line) {bad}",
+                         field="lengths_m")
     if velocities_m_s is None:
         v = np.stack([line_velocities(tb, Lb) for tb, Lb in zip(ts, L, strict=True)])
     else:

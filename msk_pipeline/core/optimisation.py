@@ -212,10 +212,11 @@ def _dot_lines(Bk: Lines, lam: Lines | Arr) -> Arr:
     return out
 
 
-def _dual_forces(s: Arr, u: Arr, p: float) -> tuple[Arr, Arr]:
-    """Closed-form scaled forces ``x(s) = clip((s/p)^(1/(p-1)), 0, u)`` and ``dx/ds``, (n, F)."""
+def _dual_forces(s: Arr, u: Arr, u_cap: Arr, p: float) -> tuple[Arr, Arr]:
+    """Closed-form scaled forces ``x(s) = clip((s/p)^(1/(p-1)), 0, u)`` and ``dx/ds``, (n, F)
+    (``u_cap = u^(p-1)``, the ``q`` at which a line reaches its capacity)."""
     q = np.maximum(s, 0.0) / p
-    at_cap = q >= u ** (p - 1.0)
+    at_cap = q >= u_cap
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         x = np.where(at_cap, u, q ** (1.0 / (p - 1.0)))
         dx = np.where(at_cap | (s <= 0.0), 0.0, x / ((p - 1.0) * s))
@@ -247,10 +248,11 @@ def _dual_newton(B: Arr, b: Arr, u: Arr, p: float, inv2w: float, tol: float, max
     # Levenberg-Marquardt floor: keeps steps finite while too few lines are active
     damping = DUAL_DAMPING * sum(S0[i][i] for i in range(k)) / k
     lam = np.array(_cholesky_solver(S0)(bk)) if lam0 is None else np.array(lam0.T, dtype=float)
+    u_cap = ut ** (p - 1.0)
 
     def evaluate(lam: Arr) -> tuple[Arr, Arr, Arr, Arr]:
         s = _dot_lines(Bk, lam)
-        x, dx = _dual_forces(s, ut, p)
+        x, dx = _dual_forces(s, ut, u_cap, p)
         grad = np.array([bj - (Bj * x).sum(0) for bj, Bj in zip(bk, Bk, strict=True)]) - inv2w * lam
         val = sum(bj * lj for bj, lj in zip(bk, lam, strict=True)) - 0.5 * inv2w * (lam * lam).sum(0) \
             + (x ** p - s * x).sum(0)

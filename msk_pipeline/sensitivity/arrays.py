@@ -199,26 +199,31 @@ class ArrayPerturbation:
         idx = np.asarray(model.part_index)
         n_per_part = np.bincount(idx, minlength=len(plist)).astype(float)
         out: list[ShoulderModel | Exception] = []
+        cylinders: dict[bytes, Segment] = {}          # by the layer values (rows of a design repeat them)
         for b in range(B):
             try:
                 out.append(self._one(model, b, origin_g, insertion_h, torus_h, radius, coords, per_part, idx,
                                      n_per_part, layer_vals if layers_moved else None, mass, later,
-                                     base_cylinders))
+                                     base_cylinders, cylinders))
             except Exception as exc:   # noqa: BLE001 - the row goes the config route, which names the error
                 out.append(exc)
         return out
 
     @staticmethod
     def _one(model: ShoulderModel, b: int, origin_g, insertion_h, torus_h, radius, coords, per_part, idx,
-             n_per_part, layer_vals, mass, later, base_cylinders: Segment) -> ShoulderModel:
+             n_per_part, layer_vals, mass, later, base_cylinders: Segment,
+             cache: dict[bytes, Segment]) -> ShoulderModel:
         span = np.abs(coords[b]).max()
         if not (MIN_SPAN_MM <= span <= MAX_COORD_MM) or np.any(radius[b] <= 0) or not np.all(np.isfinite(radius[b])):
             raise MskError("perturbed geometry out of the subject's checks")
         if layer_vals is None:
             cylinders = base_cylinders
         else:
-            rows = [tuple(None if np.isnan(v) else float(v) for v in row) for row in layer_vals[b]]
-            cylinders = segment_of_totals(layer_values(*rows)[1])
+            key = layer_vals[b].tobytes()
+            if key not in cache:
+                rows = [tuple(None if np.isnan(v) else float(v) for v in row) for row in layer_vals[b]]
+                cache[key] = segment_of_totals(layer_values(*rows)[1])
+            cylinders = cache[key]
         m = mass[b]
         for rows_, slot, pct in later:
             if slot[0] == "mass" and rows_[b]:     # derived_values: the cylinders' mass, scaled
