@@ -32,13 +32,24 @@ def bench(name: str, value: float, unit: str, backend: str | None = None) -> Non
     print(f"BENCH {name}={value:.6g} {unit}" + (f" backend={backend}" if backend else ""), flush=True)
 
 
+def warm_up() -> None:
+    """A small solve of each kind (all components, movement axis) with the interior point in use, so
+    that the numba kernel is compiled (or loaded from its cache) before anything is timed."""
+    import numpy as np
+
+    from msk_pipeline.core import optimisation
+
+    arms = np.tile([[[0.0, 0.0, 0.02], [0.0, 0.01, 0.02]]], (2, 1, 1))
+    for enforce in ("all", "movement_axis"):
+        optimisation.static_optimisation(arms, np.tile([0.1, 0.2, 1.0], (2, 1)), np.full((2, 2), 100.0),
+                                         np.array([1e-4, 2e-4]), enforce=enforce, axis=[0, 0, 1])
+
+
 def backends():
     """Each available implementation of the interior point ("numpy", then "numba" if it imports
-    and ``MSK_NUMBA`` is not 0), selected in turn; a small solve first, so that the numba kernel is
-    compiled (or loaded from its cache) before anything is timed.  Yields the backend's name."""
+    and ``MSK_NUMBA`` is not 0), selected in turn, each warmed up (:func:`warm_up`).  Yields the
+    backend's name."""
     import os
-
-    import numpy as np
 
     from msk_pipeline.core import optimisation
 
@@ -51,10 +62,7 @@ def backends():
             if optimisation.backend() != name:
                 print(f"# backend {name} not available (pip install -e '.[fast]')", flush=True)
                 continue
-            arms = np.tile([[[0.0, 0.0, 0.02], [0.0, 0.01, 0.02]]], (2, 1, 1))
-            for enforce in ("all", "movement_axis"):
-                optimisation.static_optimisation(arms, np.tile([0.1, 0.2, 1.0], (2, 1)), np.full((2, 2), 100.0),
-                                                 np.array([1e-4, 2e-4]), enforce=enforce, axis=[0, 0, 1])
+            warm_up()
             yield name
     finally:
         if saved is None:

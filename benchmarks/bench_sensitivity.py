@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import backends, bench
+from _common import backends, bench, warm_up
 
 from msk_pipeline.config.load import load_run_config
 from msk_pipeline.config.sensitivity import SensitivityConfig
@@ -43,6 +43,7 @@ def main() -> None:
 
     base = load_run_config(args.config)
     defaults = SensitivityConfig()
+    warm_up()       # the default interior point compiled or loaded here, not in the workers while timed
     with tempfile.TemporaryDirectory() as tmp:
         run = base.with_config(base.config.set_params(**{"output.root": tmp, "name": "bench_sensitivity"}))
 
