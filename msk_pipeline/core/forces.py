@@ -27,7 +27,7 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from msk_pipeline.core import hill as hill_model
-from msk_pipeline.core.dynamics import joint_reaction_force, required_moment
+from msk_pipeline.core.dynamics import joint_reaction_force, required_moment, required_moment_batch
 from msk_pipeline.core.model import HillParameters, ShoulderModel
 from msk_pipeline.core.optimisation import OptimisationResult, static_optimisation
 from msk_pipeline.core.segments import DistalLoads
@@ -293,8 +293,18 @@ def muscle_forces_batch(models: Sequence[ShoulderModel], time_s: ArrayLike, rota
     ts = t if t.ndim == 2 else np.broadcast_to(t, (n_batch, *t.shape))
     oms = om if om.ndim == 3 else np.broadcast_to(om, (n_batch, *om.shape))
     als = al if al.ndim == 3 else np.broadcast_to(al, (n_batch, *al.shape))
-    for m, Lb, ab, tb, ob, lb in zip(models, L, a, ts, oms, als, strict=True):
-        _check(tb, rotation, ob, lb, Lb, ab, m.n_lines)
+    for name, arr in (("time_s", ts), ("omega", oms), ("alpha", als)):
+        if arr.shape[0] != n_batch:
+            raise InputError(f"expected one entry per model ({n_batch}), got shape {arr.shape}", field=name)
+    _check(ts[0], rotation, oms[0], als[0], L[0], a[0], n)          # shapes, the first model's grid and lengths
+    if any(m.n_lines != n for m in models):
+        raise InputError(f"expected models of {n} lines, got {[m.n_lines for m in models]}", field="models")
+    if not np.all(np.isfinite(ts)) or np.any(np.diff(ts, axis=-1) <= 0):
+        raise InputError("the time grids must be finite and strictly increasing", field="time_s")
+    if not np.all(np.isfinite(L)) or np.any(L <= 0):
+        bad = np.argwhere(~np.isfinite(L) | (L <= 0))[0].tolist()
+        raise InputError(f"line lengths must be positive and finite; bad (model, frame, line) {bad}",
+                         field="lengths_m")
     if velocities_m_s is None:
         v = np.stack([line_velocities(tb, Lb) for tb, Lb in zip(ts, L, strict=True)])
     else:
@@ -312,8 +322,8 @@ def muscle_forces_batch(models: Sequence[ShoulderModel], time_s: ArrayLike, rota
     else:
         passive = np.zeros_like(L)
         damping = np.zeros_like(L)
-    m_req = np.stack([required_moment(rotation, ob, lb, m.segment, m.gh_h, gravity_m_s2)
-                      for m, ob, lb in zip(models, oms, als, strict=True)])
+    m_req = required_moment_batch(rotation, oms, als, [m.segment for m in models], np.stack([m.gh_h for m in models]),
+                                  gravity_m_s2)
     pcsa = np.repeat(np.stack([m.pcsa for m in models]), n_frames, axis=0)      # (B F, n)
     frames = n_batch * n_frames
     ax = None if axis is None else np.broadcast_to(np.asarray(axis, dtype=float), (n_batch, n_frames, 3)
