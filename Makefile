@@ -23,6 +23,8 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test,lint,dask,mujoco,opensim,mocap,fast]"
+	@# compile the interior point's numba kernel into its cache now, not in the first run
+	$(BIN)/python -c "from msk_pipeline.core.optimisation import warm_up; print('interior point:', warm_up())"
 	touch $(STAMP)
 
 setup: $(STAMP)

@@ -5,6 +5,10 @@ from __future__ import annotations
 import statistics
 import time
 
+from msk_pipeline.core.optimisation import warm_up
+
+__all__ = ["backends", "bench", "cpu_time", "median_time", "warm_up"]
+
 
 def median_time(fn, *, repeat: int = 20, warmup: int = 2) -> float:
     for _ in range(warmup):
@@ -30,19 +34,6 @@ def cpu_time(fn, *, repeat: int = 200, warmup: int = 5) -> float:
 def bench(name: str, value: float, unit: str, backend: str | None = None) -> None:
     """One ``BENCH name=value unit`` line (``backend=...``: the interior point it ran)."""
     print(f"BENCH {name}={value:.6g} {unit}" + (f" backend={backend}" if backend else ""), flush=True)
-
-
-def warm_up() -> None:
-    """A small solve of each kind (all components, movement axis) with the interior point in use, so
-    that the numba kernel is compiled (or loaded from its cache) before anything is timed."""
-    import numpy as np
-
-    from msk_pipeline.core import optimisation
-
-    arms = np.tile([[[0.0, 0.0, 0.02], [0.0, 0.01, 0.02]]], (2, 1, 1))
-    for enforce in ("all", "movement_axis"):
-        optimisation.static_optimisation(arms, np.tile([0.1, 0.2, 1.0], (2, 1)), np.full((2, 2), 100.0),
-                                         np.array([1e-4, 2e-4]), enforce=enforce, axis=[0, 0, 1])
 
 
 def backends():

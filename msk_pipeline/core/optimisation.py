@@ -310,6 +310,17 @@ def backend() -> str:
     return "numpy" if _compiled_kernel() is None else "numba"
 
 
+def warm_up() -> str:
+    """Compile the interior point's kernel now (or load it from numba's cache) by two small solves
+    (all components, movement axis), so that no later call pays it; returns :func:`backend`.
+    ``make setup`` calls it once, so a fresh machine's first run does not compile."""
+    arms = np.tile([[[0.0, 0.0, 0.02], [0.0, 0.01, 0.02]]], (2, 1, 1))
+    for enforce in ("all", "movement_axis"):
+        static_optimisation(arms, np.tile([0.1, 0.2, 1.0], (2, 1)), np.full((2, 2), 100.0),
+                            np.array([1e-4, 2e-4]), enforce=enforce, axis=[0, 0, 1])
+    return backend()
+
+
 @cache
 def _compiled_kernel() -> Callable[..., tuple[Arr, ...]] | None:
     if os.environ.get(NUMBA_ENV) == "0":
