@@ -107,14 +107,43 @@ def check_raw_mesh(raw, job: dict, unit: str, file: str) -> None:
 #: worth starting them for (a worker takes about a second to import the mesh libraries).
 MAX_WORKERS = 4
 PARALLEL_FACES = 200_000
+#: Peak resident memory of a worker cleaning a raw mesh of n faces: about WORKER_MB + n * MB_PER_FACE
+#: (measured: 229 MB for 37 k faces, 360 MB for 113 k, 423 MB for 152 k; 1.5 GB for the 1 M faces of
+#: benchmarks/bench_clean_mesh.py), and the most the workers together may be expected to hold.
+WORKER_MB = 190.0
+MB_PER_FACE = 1.6e-3
+WORKERS_BUDGET_MB = 1024.0
+
+
+def worker_mb(n_faces: int) -> float:
+    """Expected peak resident memory (MB) of a worker cleaning a raw mesh of ``n_faces`` faces."""
+    return WORKER_MB + MB_PER_FACE * n_faces
 
 
 def _clean_one(task: tuple) -> tuple:
+    import gc
+
     from msk_pipeline.io.meshes import load_mesh
     from msk_pipeline.mesh.repair import clean_mesh
 
     path, unit, name, _, kwargs = task
-    return clean_mesh(load_mesh(path, unit=unit, name=name), **kwargs)
+    out = clean_mesh(load_mesh(path, unit=unit, name=name), **kwargs)
+    gc.collect()
+    _release_freed_memory()
+    return out
+
+
+def _release_freed_memory() -> None:
+    """Hand memory freed by the C and C++ libraries back to the system (glibc ``malloc_trim``), so that
+    a worker that cleaned a big mesh does not keep its peak for the next one; nothing elsewhere."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    try:
+        ctypes.CDLL(name).malloc_trim(0)
+    except (OSError, AttributeError, TypeError):  # pragma: no cover - not glibc
+        pass
 
 
 def clean_all(tasks: list[tuple], *, progress: Callable[[str, int, int], None] | None = None) -> list[tuple]:
@@ -124,12 +153,15 @@ def clean_all(tasks: list[tuple], *, progress: Callable[[str, int, int], None] |
     The meshes are independent and each cleaning is deterministic, so they run in up to
     :data:`MAX_WORKERS` processes (as many as this process may use) when they have at least
     :data:`PARALLEL_FACES` faces together; each worker reads its mesh itself, so that no raw mesh
-    stays in this process.  The results do not depend on it.  The first failure in task order is
+    stays in this process.  The meshes are started largest first (the longest cleanings do not come
+    last), and a mesh is started only while the expected peaks (:func:`worker_mb`) of the meshes
+    being cleaned stay within :data:`WORKERS_BUDGET_MB`, or when none is being cleaned: a 1 M-face
+    mesh is cleaned alone.  The results do not depend on it.  The first failure in task order is
     raised, as in a loop.  ``progress(name, done, total)`` is called before each mesh (in workers:
     as each result is taken, in task order).
     """
     import os
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from multiprocessing import get_context
 
     def tell(k: int) -> None:
@@ -143,15 +175,26 @@ def clean_all(tasks: list[tuple], *, progress: Callable[[str, int, int], None] |
             tell(k)
             out.append(_clean_one(t))
         return out
+    waiting = sorted(range(len(tasks)), key=lambda k: -tasks[k][3])     # largest first
+    futures: dict = {}
+    running: dict = {}                          # future -> expected peak MB
+    results: list = []
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(_clean_one, t) for t in tasks]
         try:
-            results = []
-            for k, f in enumerate(futures):
-                tell(k)
-                results.append(f.result())
+            while len(results) < len(tasks):
+                while waiting and len(running) < workers and (
+                        not running or sum(running.values()) + worker_mb(tasks[waiting[0]][3]) <= WORKERS_BUDGET_MB):
+                    k = waiting.pop(0)
+                    futures[k] = pool.submit(_clean_one, tasks[k])
+                    running[futures[k]] = worker_mb(tasks[k][3])
+                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
+                for f in done:
+                    running.pop(f)
+                while len(results) in futures and futures[len(results)].done():
+                    tell(len(results))
+                    results.append(futures[len(results)].result())
             return results
         except BaseException:
-            for f in futures:
+            for f in futures.values():
                 f.cancel()
             raise

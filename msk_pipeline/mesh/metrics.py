@@ -119,11 +119,10 @@ def boundary_face_edges(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     [[True, True, False], [False, True, True]]
     """
     faces = np.asarray(faces, dtype=np.int64)
-    edges, counts = edge_counts(faces, n_vertices)
-    single = edges[counts == 1]
     n = np.int64(max(n_vertices, 1))
-    key = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 3, 2), axis=2)
-    return np.isin(key[..., 0] * n + key[..., 1], single[:, 0] * n + single[:, 1])
+    e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, edge, counts = np.unique(e[:, 0] * n + e[:, 1], return_inverse=True, return_counts=True)
+    return (counts[edge] == 1).reshape(-1, 3)
 
 
 def sample_points(mesh: trimesh.Trimesh, *, density_per_mm2: float = 1.0, min_points: int = 10000,
@@ -137,6 +136,25 @@ def sample_points(mesh: trimesh.Trimesh, *, density_per_mm2: float = 1.0, min_po
         rng = np.random.default_rng(seed)
         verts = verts[np.sort(rng.choice(len(verts), max_points, replace=False))]
     return np.concatenate([np.asarray(pts, dtype=float), verts])
+
+
+def prime_triangles_tree(mesh: trimesh.Trimesh) -> None:
+    """Put trimesh's R-tree of the triangles' boxes (``mesh.triangles_tree``) into the mesh's cache,
+    built from arrays in one call instead of trimesh's stream of one Python tuple per triangle
+    (about 4 times faster; the same bulk loading, so the same tree and the same query answers).
+    Does nothing when the tree is cached already or rtree cannot load arrays (libspatialindex < 2.1)."""
+    import rtree
+
+    mesh._cache.verify()                      # drops what a changed mesh had cached
+    if "triangles_tree" in mesh._cache.cache or len(mesh.faces) == 0:
+        return
+    tri = np.asarray(mesh.triangles, dtype=np.float64)
+    try:
+        tree = rtree.index.Index((np.arange(len(tri), dtype=np.int64), tri.min(axis=1), tri.max(axis=1)),
+                                 properties=rtree.index.Property(dimension=3))
+    except NotImplementedError:  # pragma: no cover - old libspatialindex: trimesh builds its own
+        return
+    mesh._cache["triangles_tree"] = tree
 
 
 def distances_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
@@ -156,6 +174,7 @@ def distances_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
             bmask = None
     verts = np.asarray(mesh.vertices)
     scale = max(float(np.ptp(verts, axis=0).max()), 1.0)
+    prime_triangles_tree(mesh)
     for start in range(0, len(points), chunk):
         p = points[start:start + chunk]
         closest, dist, tri = trimesh.proximity.closest_point(mesh, p)

@@ -318,8 +318,12 @@ def target_face_count(area_mm2: float, edge_mm: float) -> int:
 
 
 def _resample_and_check(m, reference, *, ref_volume, target_edge_mm, closed, options, name, file,
-                        seed, steps, repair_first):
-    """Steps 4-7 and the guarantees; ``repair_first`` runs MeshFix before the decimation."""
+                        seed, steps, repair_first, last=True):
+    """Steps 4-7 and the guarantees; ``repair_first`` runs MeshFix before the decimation.
+
+    When another attempt follows (``last`` false), a failed input->output Hausdorff distance raises
+    at once: the output->input half is measured only when the error would be shown or the check
+    may pass (the same outcome, one distance query less)."""
     n_target = max(target_face_count(reference.area, target_edge_mm), 20)
     steps["sliver_faces"] = int((face_heights(m) < SLIVER_FACTOR * target_edge_mm).sum())
     steps["strategy"] = "repair-then-decimate" if repair_first else "decimate-then-repair"
@@ -369,6 +373,8 @@ def _resample_and_check(m, reference, *, ref_volume, target_edge_mm, closed, opt
     else:
         change = float("nan")
     h_in = directed_hausdorff_mm(reference, m, seed=seed)
+    if not last and h_in > options.max_hausdorff_mm:
+        raise _fail(name, file, "hausdorff", f"input->output Hausdorff distance {h_in:.3f} mm")
     h_out = directed_hausdorff_mm(m, reference, seed=seed, ignore_boundary_of_b=True)
     hausdorff = max(h_in, h_out)
     if hausdorff > options.max_hausdorff_mm:
@@ -442,7 +448,8 @@ def clean_mesh(mesh: trimesh.Trimesh, *, target_edge_mm: float, closed: bool = T
         try:
             m_out, after, change, hausdorff, h_in, h_out = _resample_and_check(
                 m, reference, ref_volume=ref_volume, target_edge_mm=target_edge_mm, closed=closed,
-                options=options, name=name, file=file, seed=seed, steps=steps, repair_first=repair_first)
+                options=options, name=name, file=file, seed=seed, steps=steps, repair_first=repair_first,
+                last=k == len(attempts) - 1)
             break
         except MeshError:
             if k == len(attempts) - 1:
