@@ -26,6 +26,10 @@ METRIC_KEYS = ("n_vertices", "n_faces", "edge_min_mm", "edge_median_mm", "edge_m
                "n_self_intersecting_faces", "watertight", "volume_mm3", "area_mm2")
 
 
+#: Most points :func:`max_distance_to_surface` bounds at once (memory: about 2 kB per point).
+MAX_BLOCK = 16_384
+
+
 def edge_counts(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
     """Unique undirected edges (k, 2) and how many faces use each (k,).
 
@@ -204,13 +208,19 @@ def max_distance_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
 
     The exact distance is taken only for the points whose upper bound (the distance to the
     triangles around the nearest vertex, :func:`msk_pipeline.mesh.queries.group_max_distance`)
-    reaches the largest exact distance found so far.
+    reaches the largest exact distance found so far.  The points go in blocks of
+    :data:`MAX_BLOCK` (each point's distance does not depend on the others, so the maximum is the
+    same): the bounds of 50,000 points take about 110 MB at once, the peak of a worker of clean-mesh.
+    A block has at least a sixteenth as many points as the mesh has faces: each call has a cost that
+    grows with the mesh (a hash of it, a KD-tree of its vertices: 0.5 s for 1 M faces).
     """
     points = np.asarray(points, dtype=float)
-    if len(points) == 0:
-        return 0.0
-    best = float(group_max_distance(mesh, points, np.zeros(len(points), dtype=np.int64), 1, exact=lambda p: (
-        distances_to_surface(p, mesh, ignore_boundary=ignore_boundary)))[0])
+    best = -np.inf
+    size = max(MAX_BLOCK, len(mesh.faces) // 16)
+    for start in range(0, len(points), size):
+        block = points[start:start + size]
+        best = max(best, float(group_max_distance(mesh, block, np.zeros(len(block), dtype=np.int64), 1, exact=lambda p: (
+            distances_to_surface(p, mesh, ignore_boundary=ignore_boundary)))[0]))
     return max(best, 0.0) if np.isfinite(best) else 0.0
 
 
