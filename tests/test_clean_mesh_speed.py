@@ -105,3 +105,24 @@ def test_clean_all_one_mesh_at_a_time_gives_the_loop_in_task_order(tmp_path, mon
     assert told == [(f"ball{k}", k, 3) for k in range(3)]
     for (m1, log1), (m2, log2) in zip(loop, pooled, strict=True):
         assert mesh_bytes(m1) == mesh_bytes(m2) and log1["hausdorff_mm"] == log2["hausdorff_mm"]
+
+
+def test_used_vertices_are_the_unique_indices():
+    faces = np.random.default_rng(5).integers(0, 500, (300, 3))
+    assert np.array_equal(M.used_vertices(faces, 600), np.unique(faces))
+    assert M.used_vertices(np.zeros((0, 3), dtype=np.int64), 4).size == 0
+
+
+def test_clean_all_in_parallel_raises_the_first_failure_in_task_order(tmp_path, monkeypatch):
+    disc = trimesh.creation.annulus(r_min=0.0, r_max=10.0, height=1.0)
+    flat = trimesh.Trimesh(disc.vertices * [1, 1, 0], disc.faces, process=False)     # encloses nothing
+    meshes = [("ball", trimesh.creation.icosphere(3, radius=12.0)), ("flat", flat), ("flat2", flat.copy()),
+              ("ball2", trimesh.creation.icosphere(3, radius=16.0))]
+    tasks = []
+    for name, mesh in meshes:
+        path = tmp_path / f"{name}.stl"
+        mesh.export(path)
+        tasks.append((path, "mm", name, len(mesh.faces), {"target_edge_mm": 3.0, "name": name}))
+    monkeypatch.setattr(J, "PARALLEL_FACES", 0)
+    with pytest.raises(MeshError, match=r"mesh flat: check 'volume'"):
+        J.clean_all(tasks)

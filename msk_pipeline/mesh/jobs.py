@@ -150,51 +150,98 @@ def clean_all(tasks: list[tuple], *, progress: Callable[[str, int, int], None] |
     """``clean_mesh(load_mesh(path, unit=unit, name=name), **kwargs)`` for each task ``(path, unit,
     name, n_faces, kwargs)``, in their order.
 
-    The meshes are independent and each cleaning is deterministic, so they run in up to
-    :data:`MAX_WORKERS` processes (as many as this process may use) when they have at least
-    :data:`PARALLEL_FACES` faces together; each worker reads its mesh itself, so that no raw mesh
-    stays in this process.  The meshes are started largest first (the longest cleanings do not come
-    last), and a mesh is started only while the expected peaks (:func:`worker_mb`) of the meshes
-    being cleaned stay within :data:`WORKERS_BUDGET_MB`, or when none is being cleaned: a 1 M-face
-    mesh is cleaned alone.  The results do not depend on it.  The first failure in task order is
-    raised, as in a loop.  ``progress(name, done, total)`` is called before each mesh (in workers:
-    as each result is taken, in task order).
+    The meshes are independent and each cleaning is deterministic, so when they have at least
+    :data:`PARALLEL_FACES` faces together they are cleaned by this process and up to
+    :data:`MAX_WORKERS` - 1 worker processes (as many in all as this process may use; one worker
+    fewer than processes saves the ~150 MB of imports a worker costs).  Each cleaner reads its mesh
+    itself.  The workers take the largest meshes first, this process the smallest (a long C call
+    here, which holds the interpreter lock, would keep the next mesh from the workers); a mesh is
+    started only while the expected peaks (:func:`worker_mb`) of the meshes being cleaned stay within
+    :data:`WORKERS_BUDGET_MB`, or when none is being cleaned: a 1 M-face mesh is cleaned alone.  The
+    results do not depend on it.  The first failure in task order is raised, as in a loop (no mesh
+    after it in task order is started once it is known).  ``progress(name, done, total)`` is called
+    before each mesh (in parallel: as each result is taken, in task order).
     """
     import os
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    import threading
+    from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
 
     def tell(k: int) -> None:
         if progress is not None:
             progress(str(tasks[k][2]), k, len(tasks))
 
-    workers = min(MAX_WORKERS, len(os.sched_getaffinity(0)), len(tasks))
-    if workers < 2 or sum(t[3] for t in tasks) < PARALLEL_FACES:
+    processes = min(MAX_WORKERS, len(os.sched_getaffinity(0)), len(tasks))
+    if processes < 2 or sum(t[3] for t in tasks) < PARALLEL_FACES:
         out = []
         for k, t in enumerate(tasks):
             tell(k)
             out.append(_clean_one(t))
         return out
     waiting = sorted(range(len(tasks)), key=lambda k: -tasks[k][3])     # largest first
-    futures: dict = {}
-    running: dict = {}                          # future -> expected peak MB
-    results: list = []
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+    running: dict[int, float] = {}              # task -> expected peak MB, here or in a worker
+    finished: dict[int, tuple[bool, object]] = {}
+    lock = threading.Condition(threading.RLock())
+    in_pool = [0]
+
+    def take(last: bool) -> int | None:
+        """With the lock: the next mesh (the smallest if ``last``) if it fits the budget."""
+        if waiting and (not running or sum(running.values()) + worker_mb(tasks[waiting[-1 if last else 0]][3])
+                        <= WORKERS_BUDGET_MB):
+            k = waiting.pop(-1 if last else 0)
+            running[k] = worker_mb(tasks[k][3])
+            return k
+        return None
+
+    def settle(k: int, ok: bool, value: object) -> None:
+        """With the lock: record a result; after a failure start nothing that comes after it."""
+        running.pop(k)
+        finished[k] = (ok, value)
+        if not ok:
+            waiting[:] = [j for j in waiting if j < k]
+        lock.notify_all()
+
+    with ProcessPoolExecutor(processes - 1, mp_context=get_context("spawn")) as pool:
+        def feed() -> None:
+            """With the lock: give the workers meshes while they have room."""
+            while in_pool[0] < processes - 1 and (k := take(last=False)) is not None:
+                in_pool[0] += 1
+                pool.submit(_clean_one, tasks[k]).add_done_callback(lambda f, k=k: done_in_pool(k, f))
+
+        def done_in_pool(k: int, future) -> None:
+            with lock:
+                in_pool[0] -= 1
+                error = future.exception()
+                settle(k, error is None, future.result() if error is None else error)
+                feed()
+
+        results: list = []
         try:
+            with lock:
+                feed()
             while len(results) < len(tasks):
-                while waiting and len(running) < workers and (
-                        not running or sum(running.values()) + worker_mb(tasks[waiting[0]][3]) <= WORKERS_BUDGET_MB):
-                    k = waiting.pop(0)
-                    futures[k] = pool.submit(_clean_one, tasks[k])
-                    running[futures[k]] = worker_mb(tasks[k][3])
-                done, _ = wait(list(running), return_when=FIRST_COMPLETED)
-                for f in done:
-                    running.pop(f)
-                while len(results) in futures and futures[len(results)].done():
+                with lock:
+                    k = take(last=True)
+                    if k is None and len(results) not in finished:
+                        if not running:                             # cannot happen: nothing left to wait for
+                            raise RuntimeError(f"clean_all: {tasks[len(results)][2]} was never cleaned")
+                        lock.wait()
+                if k is not None:
+                    try:
+                        outcome: tuple[bool, object] = (True, _clean_one(tasks[k]))
+                    except Exception as exc:            # raised below, in task order
+                        outcome = (False, exc)
+                    with lock:
+                        settle(k, *outcome)
+                        feed()
+                while len(results) in finished:
+                    ok, value = finished[len(results)]
+                    if not ok:
+                        raise value  # type: ignore[misc]
                     tell(len(results))
-                    results.append(futures[len(results)].result())
+                    results.append(value)
             return results
         except BaseException:
-            for f in futures.values():
-                f.cancel()
+            with lock:
+                waiting.clear()
             raise

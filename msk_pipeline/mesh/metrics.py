@@ -46,6 +46,17 @@ def edge_counts(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndar
     return np.stack([ukey // n, ukey % n], axis=1), counts
 
 
+def used_vertices(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Sorted indices of the vertices that ``faces`` use (``np.unique(faces)``, in linear time).
+
+    >>> used_vertices(np.array([[4, 1, 2], [2, 1, 0]]), 6).tolist()
+    [0, 1, 2, 4]
+    """
+    mask = np.zeros(int(n_vertices), dtype=bool)
+    mask[np.asarray(faces).ravel()] = True
+    return np.flatnonzero(mask)
+
+
 def face_components(mesh: trimesh.Trimesh) -> np.ndarray:
     """Connected-component label of each face (faces sharing a vertex are connected)."""
     faces = np.asarray(mesh.faces, dtype=np.int64)
@@ -101,7 +112,7 @@ def mesh_metrics(mesh: trimesh.Trimesh, *, self_intersections: bool = True) -> d
                       and mesh.is_winding_consistent)
     volume = float(mesh.volume) if watertight else float("nan")
     return {
-        "n_vertices": int(len(np.unique(faces))) if len(faces) else 0,
+        "n_vertices": int(len(used_vertices(faces, len(vertices)))),
         "n_faces": int(len(faces)),
         "edge_min_mm": e_min,
         "edge_median_mm": e_med,
@@ -134,7 +145,7 @@ def sample_points(mesh: trimesh.Trimesh, *, density_per_mm2: float = 1.0, min_po
     """Area-weighted random surface points plus (up to ``max_points``) vertices, deterministic."""
     n = int(np.clip(mesh.area * density_per_mm2, min_points, max_points))
     pts, _ = trimesh.sample.sample_surface(mesh, n, seed=seed)
-    used = np.unique(np.asarray(mesh.faces).ravel())
+    used = used_vertices(mesh.faces, len(mesh.vertices))
     verts = np.asarray(mesh.vertices)[used]
     if len(verts) > max_points:
         rng = np.random.default_rng(seed)

@@ -60,6 +60,7 @@ from msk_pipeline.mesh.metrics import (
     edge_counts,
     face_components,
     mesh_metrics,
+    used_vertices,
 )
 
 #: Faces of an equilateral triangle of unit edge per unit area: 1 / (sqrt(3) / 4).
@@ -182,7 +183,7 @@ def reoriented_faces(mesh: trimesh.Trimesh) -> int:
     piece = np.minimum(as_is, flipped)
     sign = np.where(as_is == piece, 1.0, -1.0)
     v = np.asarray(mesh.vertices, dtype=float)
-    v = v - v[np.unique(faces)].mean(axis=0)
+    v = v - v[used_vertices(faces, len(v))].mean(axis=0)
     volume = np.einsum("ij,ij->i", v[faces[:, 0]], np.cross(v[faces[:, 1]], v[faces[:, 2]]))
     _, piece = np.unique(piece, return_inverse=True)
     outward = np.bincount(piece, weights=sign * volume) >= 0
@@ -206,7 +207,7 @@ def capped_volume(mesh: trimesh.Trimesh) -> float:
     f = np.asarray(mesh.faces, dtype=np.int64)
     if len(f) == 0:
         return 0.0
-    origin = v[np.unique(f)].mean(axis=0)
+    origin = v[used_vertices(f, len(v))].mean(axis=0)
     v = v - origin
     vol = np.einsum("ij,ij->i", v[f[:, 0]], np.cross(v[f[:, 1]], v[f[:, 2]])).sum() / 6.0
     bedges, loop = boundary_loops(mesh)
@@ -421,14 +422,16 @@ def clean_mesh(mesh: trimesh.Trimesh, *, target_edge_mm: float, closed: bool = T
     file = file or mesh.metadata.get("file")
     if not (target_edge_mm > 0 and np.isfinite(target_edge_mm)):
         raise MeshError(f"target edge {target_edge_mm!r} mm must be positive", file=file, field=f"mesh {name}")
-    estimate = target_face_count(float(mesh.area), target_edge_mm)
+    # on a throw-away view: trimesh caches the adjacency it needs on the mesh, hundreds of MB for 1 M faces
+    view = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False, validate=False)
+    estimate = target_face_count(float(view.area), target_edge_mm)
     if estimate > MAX_FACES:
-        raise MeshError(f"its {mesh.area:.4g} mm2 surface at {edge_field} = {target_edge_mm:g} mm needs about "
+        raise MeshError(f"its {view.area:.4g} mm2 surface at {edge_field} = {target_edge_mm:g} mm needs about "
                         f"{estimate:.3g} faces, at most {MAX_FACES}: raise {edge_field} or check the unit of "
                         "the mesh (meshes.unit)", file=file, field=f"mesh {name}")
     steps: dict = {}
-    # on a throw-away view: trimesh caches the adjacency it needs on the mesh, hundreds of MB for 1 M faces
-    before = mesh_metrics(trimesh.Trimesh(mesh.vertices, mesh.faces, process=False, validate=False))
+    before = mesh_metrics(view)
+    del view
 
     m, info = weld_and_drop(mesh)
     steps.update(info)
