@@ -103,15 +103,17 @@ def check_raw_mesh(raw, job: dict, unit: str, file: str) -> None:
                         f"({job['edge_mm']:g} mm): check meshes.unit (it is {unit})", **where)
 
 
-#: Most worker processes :func:`clean_all` starts, and the fewest faces (summed over the meshes)
-#: worth starting them for (a worker takes about a second to import the mesh libraries).
+#: Most processes :func:`clean_all` cleans in (this one and up to MAX_WORKERS - 1 workers), and the
+#: fewest faces (summed over the meshes) worth starting workers for (a worker takes about a second
+#: to import the mesh libraries).
 MAX_WORKERS = 4
 PARALLEL_FACES = 200_000
-#: Peak resident memory of a worker cleaning a raw mesh of n faces: about WORKER_MB + n * MB_PER_FACE
-#: (measured: 229 MB for 37 k faces, 360 MB for 113 k, 423 MB for 152 k; 1.5 GB for the 1 M faces of
-#: benchmarks/bench_clean_mesh.py), and the most the workers together may be expected to hold.
+#: Peak resident memory of a process cleaning a raw mesh of n faces: about WORKER_MB + n * MB_PER_FACE
+#: (measured in a fresh process: 201 MB for 37 k faces, 311 MB for 113 k, 364 MB for 152 k; 1.35 GB
+#: for the 1 M faces of benchmarks/bench_clean_mesh.py), and the most that the meshes being cleaned
+#: at once may be expected to take together.
 WORKER_MB = 190.0
-MB_PER_FACE = 1.6e-3
+MB_PER_FACE = 1.2e-3
 WORKERS_BUDGET_MB = 1024.0
 
 
@@ -163,7 +165,6 @@ def clean_all(tasks: list[tuple], *, progress: Callable[[str, int, int], None] |
     before each mesh (in parallel: as each result is taken, in task order).
     """
     import os
-    import threading
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
 
@@ -178,70 +179,95 @@ def clean_all(tasks: list[tuple], *, progress: Callable[[str, int, int], None] |
             tell(k)
             out.append(_clean_one(t))
         return out
-    waiting = sorted(range(len(tasks)), key=lambda k: -tasks[k][3])     # largest first
-    running: dict[int, float] = {}              # task -> expected peak MB, here or in a worker
-    finished: dict[int, tuple[bool, object]] = {}
-    lock = threading.Condition(threading.RLock())
-    in_pool = [0]
-
-    def take(last: bool) -> int | None:
-        """With the lock: the next mesh (the smallest if ``last``) if it fits the budget."""
-        if waiting and (not running or sum(running.values()) + worker_mb(tasks[waiting[-1 if last else 0]][3])
-                        <= WORKERS_BUDGET_MB):
-            k = waiting.pop(-1 if last else 0)
-            running[k] = worker_mb(tasks[k][3])
-            return k
-        return None
-
-    def settle(k: int, ok: bool, value: object) -> None:
-        """With the lock: record a result; after a failure start nothing that comes after it."""
-        running.pop(k)
-        finished[k] = (ok, value)
-        if not ok:
-            waiting[:] = [j for j in waiting if j < k]
-        lock.notify_all()
-
     with ProcessPoolExecutor(processes - 1, mp_context=get_context("spawn")) as pool:
-        def feed() -> None:
-            """With the lock: give the workers meshes while they have room."""
-            while in_pool[0] < processes - 1 and (k := take(last=False)) is not None:
-                in_pool[0] += 1
-                pool.submit(_clean_one, tasks[k]).add_done_callback(lambda f, k=k: done_in_pool(k, f))
-
-        def done_in_pool(k: int, future) -> None:
-            with lock:
-                in_pool[0] -= 1
-                error = future.exception()
-                settle(k, error is None, future.result() if error is None else error)
-                feed()
-
+        cleaners = _Cleaners(tasks, pool, processes - 1)
         results: list = []
         try:
-            with lock:
-                feed()
+            cleaners.feed()
             while len(results) < len(tasks):
-                with lock:
-                    k = take(last=True)
-                    if k is None and len(results) not in finished:
-                        if not running:                             # cannot happen: nothing left to wait for
-                            raise RuntimeError(f"clean_all: {tasks[len(results)][2]} was never cleaned")
-                        lock.wait()
-                if k is not None:
-                    try:
-                        outcome: tuple[bool, object] = (True, _clean_one(tasks[k]))
-                    except Exception as exc:            # raised below, in task order
-                        outcome = (False, exc)
-                    with lock:
-                        settle(k, *outcome)
-                        feed()
-                while len(results) in finished:
-                    ok, value = finished[len(results)]
+                here = cleaners.next_here(len(results))
+                if here is not None:
+                    cleaners.clean_here(here)
+                while len(results) in cleaners.finished:
+                    ok, value = cleaners.finished[len(results)]
                     if not ok:
                         raise value  # type: ignore[misc]
                     tell(len(results))
                     results.append(value)
             return results
         except BaseException:
-            with lock:
-                waiting.clear()
+            cleaners.stop()
             raise
+
+
+class _Cleaners:
+    """Which mesh of :func:`clean_all` is cleaned where and when: this process takes the smallest,
+    the ``n_pool`` workers of ``pool`` the largest, within :data:`WORKERS_BUDGET_MB`."""
+
+    def __init__(self, tasks: list[tuple], pool, n_pool: int):
+        import threading
+
+        self.tasks, self.pool, self.n_pool = tasks, pool, n_pool
+        self.waiting = sorted(range(len(tasks)), key=lambda k: -tasks[k][3])     # largest first
+        self.running: dict[int, float] = {}          # task -> expected peak MB, here or in a worker
+        self.finished: dict[int, tuple[bool, object]] = {}
+        self.in_pool = 0
+        self.lock = threading.Condition(threading.RLock())
+
+    def _take(self, last: bool) -> int | None:
+        """With the lock: the next mesh (the smallest if ``last``) if it fits the budget."""
+        if not self.waiting:
+            return None
+        k = self.waiting[-1 if last else 0]
+        mb = worker_mb(self.tasks[k][3])
+        if self.running and sum(self.running.values()) + mb > WORKERS_BUDGET_MB:
+            return None
+        self.waiting.remove(k)
+        self.running[k] = mb
+        return k
+
+    def _settle(self, k: int, ok: bool, value: object) -> None:
+        """With the lock: record a result; after a failure start nothing that comes after it."""
+        self.running.pop(k)
+        self.finished[k] = (ok, value)
+        if not ok:
+            self.waiting = [j for j in self.waiting if j < k]
+        self.lock.notify_all()
+
+    def feed(self) -> None:
+        """Give the workers meshes while they have room."""
+        with self.lock:
+            while self.in_pool < self.n_pool and (k := self._take(last=False)) is not None:
+                self.in_pool += 1
+                self.pool.submit(_clean_one, self.tasks[k]).add_done_callback(
+                    lambda f, k=k: self._done_in_pool(k, f))
+
+    def _done_in_pool(self, k: int, future) -> None:
+        with self.lock:
+            self.in_pool -= 1
+            error = future.exception()
+            self._settle(k, error is None, future.result() if error is None else error)
+        self.feed()
+
+    def next_here(self, first_missing: int) -> int | None:
+        """A mesh for this process to clean, or None after waiting for a result of the workers."""
+        with self.lock:
+            k = self._take(last=True)
+            if k is None and first_missing not in self.finished:
+                if not self.running:                                 # cannot happen: nothing to wait for
+                    raise RuntimeError(f"clean_all: {self.tasks[first_missing][2]} was never cleaned")
+                self.lock.wait()
+            return k
+
+    def clean_here(self, k: int) -> None:
+        try:
+            outcome: tuple[bool, object] = (True, _clean_one(self.tasks[k]))
+        except Exception as exc:                                     # raised in task order by clean_all
+            outcome = (False, exc)
+        with self.lock:
+            self._settle(k, *outcome)
+        self.feed()
+
+    def stop(self) -> None:
+        with self.lock:
+            self.waiting = []

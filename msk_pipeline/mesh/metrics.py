@@ -230,8 +230,9 @@ def max_distance_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
     size = max(MAX_BLOCK, len(mesh.faces) // 16)
     for start in range(0, len(points), size):
         block = points[start:start + size]
-        best = max(best, float(group_max_distance(mesh, block, np.zeros(len(block), dtype=np.int64), 1, exact=lambda p: (
-            distances_to_surface(p, mesh, ignore_boundary=ignore_boundary)))[0]))
+        far = group_max_distance(mesh, block, np.zeros(len(block), dtype=np.int64), 1, exact=lambda p: (
+            distances_to_surface(p, mesh, ignore_boundary=ignore_boundary)))
+        best = max(best, float(far[0]))
     return max(best, 0.0) if np.isfinite(best) else 0.0
 
 
