@@ -238,9 +238,13 @@ class _Cleaners:
         """Give the workers meshes while they have room."""
         with self.lock:
             while self.in_pool < self.n_pool and (k := self._take(last=False)) is not None:
+                try:
+                    future = self.pool.submit(_clean_one, self.tasks[k])
+                except Exception as exc:                             # a broken pool: raised in task order
+                    self._settle(k, False, exc)
+                    return
                 self.in_pool += 1
-                self.pool.submit(_clean_one, self.tasks[k]).add_done_callback(
-                    lambda f, k=k: self._done_in_pool(k, f))
+                future.add_done_callback(lambda f, k=k: self._done_in_pool(k, f))
 
     def _done_in_pool(self, k: int, future) -> None:
         with self.lock:
