@@ -103,30 +103,66 @@ def check_raw_mesh(raw, job: dict, unit: str, file: str) -> None:
                         f"({job['edge_mm']:g} mm): check meshes.unit (it is {unit})", **where)
 
 
-#: Most worker processes :func:`clean_all` starts, and the fewest faces (summed over the meshes)
-#: worth starting them for (a worker takes about a second to import the mesh libraries).
+#: Most processes :func:`clean_all` cleans in (this one and up to MAX_WORKERS - 1 workers), and the
+#: fewest faces (summed over the meshes) worth starting workers for (a worker takes about a second
+#: to import the mesh libraries).
 MAX_WORKERS = 4
 PARALLEL_FACES = 200_000
+#: Peak resident memory of a process cleaning a raw mesh of n faces: about WORKER_MB + n * MB_PER_FACE
+#: (measured in a fresh process: 201 MB for 37 k faces, 311 MB for 113 k, 364 MB for 152 k; 1.35 GB
+#: for the 1 M faces of benchmarks/bench_clean_mesh.py), and the most that the meshes being cleaned
+#: at once may be expected to take together.
+WORKER_MB = 190.0
+MB_PER_FACE = 1.2e-3
+WORKERS_BUDGET_MB = 1024.0
+
+
+def worker_mb(n_faces: int) -> float:
+    """Expected peak resident memory (MB) of a worker cleaning a raw mesh of ``n_faces`` faces."""
+    return WORKER_MB + MB_PER_FACE * n_faces
 
 
 def _clean_one(task: tuple) -> tuple:
+    import gc
+
     from msk_pipeline.io.meshes import load_mesh
     from msk_pipeline.mesh.repair import clean_mesh
 
     path, unit, name, _, kwargs = task
-    return clean_mesh(load_mesh(path, unit=unit, name=name), **kwargs)
+    out = clean_mesh(load_mesh(path, unit=unit, name=name), **kwargs)
+    gc.collect()
+    _release_freed_memory()
+    return out
+
+
+def _release_freed_memory() -> None:
+    """Hand memory freed by the C and C++ libraries back to the system (glibc ``malloc_trim``), so that
+    a worker that cleaned a big mesh does not keep its peak for the next one; nothing elsewhere."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    try:
+        ctypes.CDLL(name).malloc_trim(0)
+    except (OSError, AttributeError, TypeError):  # pragma: no cover - not glibc
+        pass
 
 
 def clean_all(tasks: list[tuple], *, progress: Callable[[str, int, int], None] | None = None) -> list[tuple]:
     """``clean_mesh(load_mesh(path, unit=unit, name=name), **kwargs)`` for each task ``(path, unit,
     name, n_faces, kwargs)``, in their order.
 
-    The meshes are independent and each cleaning is deterministic, so they run in up to
-    :data:`MAX_WORKERS` processes (as many as this process may use) when they have at least
-    :data:`PARALLEL_FACES` faces together; each worker reads its mesh itself, so that no raw mesh
-    stays in this process.  The results do not depend on it.  The first failure in task order is
-    raised, as in a loop.  ``progress(name, done, total)`` is called before each mesh (in workers:
-    as each result is taken, in task order).
+    The meshes are independent and each cleaning is deterministic, so when they have at least
+    :data:`PARALLEL_FACES` faces together they are cleaned by this process and up to
+    :data:`MAX_WORKERS` - 1 worker processes (as many in all as this process may use; one worker
+    fewer than processes saves the ~150 MB of imports a worker costs).  Each cleaner reads its mesh
+    itself.  The workers take the largest meshes first, this process the smallest (a long C call
+    here, which holds the interpreter lock, would keep the next mesh from the workers); a mesh is
+    started only while the expected peaks (:func:`worker_mb`) of the meshes being cleaned stay within
+    :data:`WORKERS_BUDGET_MB`, or when none is being cleaned: a 1 M-face mesh is cleaned alone.  The
+    results do not depend on it.  The first failure in task order is raised, as in a loop (no mesh
+    after it in task order is started once it is known).  ``progress(name, done, total)`` is called
+    before each mesh (in parallel: as each result is taken, in task order).
     """
     import os
     from concurrent.futures import ProcessPoolExecutor
@@ -136,22 +172,106 @@ def clean_all(tasks: list[tuple], *, progress: Callable[[str, int, int], None] |
         if progress is not None:
             progress(str(tasks[k][2]), k, len(tasks))
 
-    workers = min(MAX_WORKERS, len(os.sched_getaffinity(0)), len(tasks))
-    if workers < 2 or sum(t[3] for t in tasks) < PARALLEL_FACES:
+    processes = min(MAX_WORKERS, len(os.sched_getaffinity(0)), len(tasks))
+    if processes < 2 or sum(t[3] for t in tasks) < PARALLEL_FACES:
         out = []
         for k, t in enumerate(tasks):
             tell(k)
             out.append(_clean_one(t))
         return out
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(_clean_one, t) for t in tasks]
+    with ProcessPoolExecutor(processes - 1, mp_context=get_context("spawn")) as pool:
+        cleaners = _Cleaners(tasks, pool, processes - 1)
+        results: list = []
         try:
-            results = []
-            for k, f in enumerate(futures):
-                tell(k)
-                results.append(f.result())
+            cleaners.feed()
+            while len(results) < len(tasks):
+                here = cleaners.next_here(len(results))
+                if here is not None:
+                    cleaners.clean_here(here)
+                while len(results) in cleaners.finished:
+                    ok, value = cleaners.finished[len(results)]
+                    if not ok:
+                        raise value  # type: ignore[misc]
+                    tell(len(results))
+                    results.append(value)
             return results
         except BaseException:
-            for f in futures:
-                f.cancel()
+            cleaners.stop()
             raise
+
+
+class _Cleaners:
+    """Which mesh of :func:`clean_all` is cleaned where and when: this process takes the smallest,
+    the ``n_pool`` workers of ``pool`` the largest, within :data:`WORKERS_BUDGET_MB`."""
+
+    def __init__(self, tasks: list[tuple], pool, n_pool: int):
+        import threading
+
+        self.tasks, self.pool, self.n_pool = tasks, pool, n_pool
+        self.waiting = sorted(range(len(tasks)), key=lambda k: -tasks[k][3])     # largest first
+        self.running: dict[int, float] = {}          # task -> expected peak MB, here or in a worker
+        self.finished: dict[int, tuple[bool, object]] = {}
+        self.in_pool = 0
+        self.lock = threading.Condition(threading.RLock())
+
+    def _take(self, last: bool) -> int | None:
+        """With the lock: the next mesh (the smallest if ``last``) if it fits the budget."""
+        if not self.waiting:
+            return None
+        k = self.waiting[-1 if last else 0]
+        mb = worker_mb(self.tasks[k][3])
+        if self.running and sum(self.running.values()) + mb > WORKERS_BUDGET_MB:
+            return None
+        self.waiting.remove(k)
+        self.running[k] = mb
+        return k
+
+    def _settle(self, k: int, ok: bool, value: object) -> None:
+        """With the lock: record a result; after a failure start nothing that comes after it."""
+        self.running.pop(k)
+        self.finished[k] = (ok, value)
+        if not ok:
+            self.waiting = [j for j in self.waiting if j < k]
+        self.lock.notify_all()
+
+    def feed(self) -> None:
+        """Give the workers meshes while they have room."""
+        with self.lock:
+            while self.in_pool < self.n_pool and (k := self._take(last=False)) is not None:
+                try:
+                    future = self.pool.submit(_clean_one, self.tasks[k])
+                except Exception as exc:                             # a broken pool: raised in task order
+                    self._settle(k, False, exc)
+                    return
+                self.in_pool += 1
+                future.add_done_callback(lambda f, k=k: self._done_in_pool(k, f))
+
+    def _done_in_pool(self, k: int, future) -> None:
+        with self.lock:
+            self.in_pool -= 1
+            error = future.exception()
+            self._settle(k, error is None, future.result() if error is None else error)
+        self.feed()
+
+    def next_here(self, first_missing: int) -> int | None:
+        """A mesh for this process to clean, or None after waiting for a result of the workers."""
+        with self.lock:
+            k = self._take(last=True)
+            if k is None and first_missing not in self.finished:
+                if not self.running:                                 # cannot happen: nothing to wait for
+                    raise RuntimeError(f"clean_all: {self.tasks[first_missing][2]} was never cleaned")
+                self.lock.wait()
+            return k
+
+    def clean_here(self, k: int) -> None:
+        try:
+            outcome: tuple[bool, object] = (True, _clean_one(self.tasks[k]))
+        except Exception as exc:                                     # raised in task order by clean_all
+            outcome = (False, exc)
+        with self.lock:
+            self._settle(k, *outcome)
+        self.feed()
+
+    def stop(self) -> None:
+        with self.lock:
+            self.waiting = []

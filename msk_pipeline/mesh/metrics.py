@@ -26,6 +26,10 @@ METRIC_KEYS = ("n_vertices", "n_faces", "edge_min_mm", "edge_median_mm", "edge_m
                "n_self_intersecting_faces", "watertight", "volume_mm3", "area_mm2")
 
 
+#: Most points :func:`max_distance_to_surface` bounds at once (memory: about 2 kB per point).
+MAX_BLOCK = 16_384
+
+
 def edge_counts(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
     """Unique undirected edges (k, 2) and how many faces use each (k,).
 
@@ -40,6 +44,17 @@ def edge_counts(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndar
     n = np.int64(max(n_vertices, 1))
     ukey, counts = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
     return np.stack([ukey // n, ukey % n], axis=1), counts
+
+
+def used_vertices(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Sorted indices of the vertices that ``faces`` use (``np.unique(faces)``, in linear time).
+
+    >>> used_vertices(np.array([[4, 1, 2], [2, 1, 0]]), 6).tolist()
+    [0, 1, 2, 4]
+    """
+    mask = np.zeros(int(n_vertices), dtype=bool)
+    mask[np.asarray(faces).ravel()] = True
+    return np.flatnonzero(mask)
 
 
 def face_components(mesh: trimesh.Trimesh) -> np.ndarray:
@@ -97,7 +112,7 @@ def mesh_metrics(mesh: trimesh.Trimesh, *, self_intersections: bool = True) -> d
                       and mesh.is_winding_consistent)
     volume = float(mesh.volume) if watertight else float("nan")
     return {
-        "n_vertices": int(len(np.unique(faces))) if len(faces) else 0,
+        "n_vertices": int(len(used_vertices(faces, len(vertices)))),
         "n_faces": int(len(faces)),
         "edge_min_mm": e_min,
         "edge_median_mm": e_med,
@@ -119,11 +134,10 @@ def boundary_face_edges(faces: np.ndarray, n_vertices: int) -> np.ndarray:
     [[True, True, False], [False, True, True]]
     """
     faces = np.asarray(faces, dtype=np.int64)
-    edges, counts = edge_counts(faces, n_vertices)
-    single = edges[counts == 1]
     n = np.int64(max(n_vertices, 1))
-    key = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 3, 2), axis=2)
-    return np.isin(key[..., 0] * n + key[..., 1], single[:, 0] * n + single[:, 1])
+    e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, edge, counts = np.unique(e[:, 0] * n + e[:, 1], return_inverse=True, return_counts=True)
+    return (counts[edge] == 1).reshape(-1, 3)
 
 
 def sample_points(mesh: trimesh.Trimesh, *, density_per_mm2: float = 1.0, min_points: int = 10000,
@@ -131,12 +145,31 @@ def sample_points(mesh: trimesh.Trimesh, *, density_per_mm2: float = 1.0, min_po
     """Area-weighted random surface points plus (up to ``max_points``) vertices, deterministic."""
     n = int(np.clip(mesh.area * density_per_mm2, min_points, max_points))
     pts, _ = trimesh.sample.sample_surface(mesh, n, seed=seed)
-    used = np.unique(np.asarray(mesh.faces).ravel())
+    used = used_vertices(mesh.faces, len(mesh.vertices))
     verts = np.asarray(mesh.vertices)[used]
     if len(verts) > max_points:
         rng = np.random.default_rng(seed)
         verts = verts[np.sort(rng.choice(len(verts), max_points, replace=False))]
     return np.concatenate([np.asarray(pts, dtype=float), verts])
+
+
+def prime_triangles_tree(mesh: trimesh.Trimesh) -> None:
+    """Put trimesh's R-tree of the triangles' boxes (``mesh.triangles_tree``) into the mesh's cache,
+    built from arrays in one call instead of trimesh's stream of one Python tuple per triangle
+    (about 4 times faster; the same bulk loading, so the same tree and the same query answers).
+    Does nothing when the tree is cached already or rtree cannot load arrays (libspatialindex < 2.1)."""
+    import rtree
+
+    mesh._cache.verify()                      # drops what a changed mesh had cached
+    if "triangles_tree" in mesh._cache.cache or len(mesh.faces) == 0:
+        return
+    tri = np.asarray(mesh.triangles, dtype=np.float64)
+    try:
+        tree = rtree.index.Index((np.arange(len(tri), dtype=np.int64), tri.min(axis=1), tri.max(axis=1)),
+                                 properties=rtree.index.Property(dimension=3))
+    except NotImplementedError:  # pragma: no cover - old libspatialindex: trimesh builds its own
+        return
+    mesh._cache["triangles_tree"] = tree
 
 
 def distances_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
@@ -156,6 +189,7 @@ def distances_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
             bmask = None
     verts = np.asarray(mesh.vertices)
     scale = max(float(np.ptp(verts, axis=0).max()), 1.0)
+    prime_triangles_tree(mesh)
     for start in range(0, len(points), chunk):
         p = points[start:start + chunk]
         closest, dist, tri = trimesh.proximity.closest_point(mesh, p)
@@ -185,13 +219,20 @@ def max_distance_to_surface(points: np.ndarray, mesh: trimesh.Trimesh, *,
 
     The exact distance is taken only for the points whose upper bound (the distance to the
     triangles around the nearest vertex, :func:`msk_pipeline.mesh.queries.group_max_distance`)
-    reaches the largest exact distance found so far.
+    reaches the largest exact distance found so far.  The points go in blocks of
+    :data:`MAX_BLOCK` (each point's distance does not depend on the others, so the maximum is the
+    same): the bounds of 50,000 points take about 110 MB at once, the peak of a worker of clean-mesh.
+    A block has at least a sixteenth as many points as the mesh has faces: each call has a cost that
+    grows with the mesh (a hash of it, a KD-tree of its vertices: 0.5 s for 1 M faces).
     """
     points = np.asarray(points, dtype=float)
-    if len(points) == 0:
-        return 0.0
-    best = float(group_max_distance(mesh, points, np.zeros(len(points), dtype=np.int64), 1, exact=lambda p: (
-        distances_to_surface(p, mesh, ignore_boundary=ignore_boundary)))[0])
+    best = -np.inf
+    size = max(MAX_BLOCK, len(mesh.faces) // 16)
+    for start in range(0, len(points), size):
+        block = points[start:start + size]
+        far = group_max_distance(mesh, block, np.zeros(len(block), dtype=np.int64), 1, exact=lambda p: (
+            distances_to_surface(p, mesh, ignore_boundary=ignore_boundary)))
+        best = max(best, float(far[0]))
     return max(best, 0.0) if np.isfinite(best) else 0.0
 
 
