@@ -44,15 +44,18 @@ QUANTITY_LABELS = {"length": "length [mm]", "length_rel0": "length / length at 0
 def figure_bytes(fig, formats=("png", "svg")) -> dict[str, bytes]:
     """PNG and/or SVG bytes of a figure (deterministic), and close it.
 
-    The layout is computed once and then frozen, so the formats do not each redo it (unless a
-    colorbar ties the figure to its layout engine).
+    The layout is computed once (the layout engine run as ``Figure.draw`` runs it, without the draw
+    around it) and then frozen, so the formats do not each redo it (unless a colorbar ties the figure
+    to its layout engine).
     """
     out = {}
     meta = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
     with matplotlib.rc_context(STYLE):
-        if fig.get_layout_engine() is not None:
+        engine = fig.get_layout_engine()
+        if engine is not None:
             fig.set_dpi(STYLE["savefig.dpi"])
-            fig.draw_without_rendering()
+            with contextlib.suppress(ValueError):   # as Figure.draw runs it, without drawing the figure
+                engine.execute(fig)
             with contextlib.suppress(RuntimeError):
                 fig.set_layout_engine("none")
         for fmt in formats:
