@@ -71,9 +71,18 @@ def test_group_maxima_are_the_exact_maxima(shape):
     assert np.all(one_ring_distance(mesh, pts) ** 2 + trimesh.tol.merge >= exact ** 2)
     groups = np.random.default_rng(2).integers(0, 40, len(pts))
     groups[groups == 7] = 8                                           # group 7 is empty
-    best = group_max_distance(mesh, pts, groups, 40, exact=lambda p: trimesh.proximity.closest_point(mesh, p)[1])
-    for g in range(40):
-        assert best[g] == (exact[groups == g].max() if (groups == g).any() else -np.inf)
+    calls: list[int] = []
+
+    def query(p):
+        calls.append(len(p))
+        return trimesh.proximity.closest_point(mesh, p)[1]
+
+    for first_ask in (1, 40, 2000):                                   # what is asked first changes no answer
+        calls.clear()
+        best = group_max_distance(mesh, pts, groups, 40, exact=query, first_ask=first_ask)
+        for g in range(40):
+            assert best[g] == (exact[groups == g].max() if (groups == g).any() else -np.inf)
+        assert calls[0] <= max(first_ask, 40) and sum(calls) <= len(pts)
 
 
 def test_max_distance_ignoring_the_border_of_an_open_surface():

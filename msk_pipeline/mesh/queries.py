@@ -89,13 +89,14 @@ def one_ring_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
 
 
 def group_max_distance(mesh: trimesh.Trimesh, points: np.ndarray, groups: np.ndarray, n_groups: int, *,
-                       exact: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+                       exact: Callable[[np.ndarray], np.ndarray], first_ask: int = FIRST_ASK) -> np.ndarray:
     """Per group ``0..n_groups-1``, the largest ``exact(points)`` of its points (-inf: none or all NaN).
 
     ``exact`` maps (m, 3) points to their distances to ``mesh`` (NaN: not counted), each point's
     answer independent of the others.  It is called only on the points that can hold their
-    group's maximum: first those with the largest bounds (about :data:`FIRST_ASK` points in all),
-    then, by growing ranks, those whose bound still exceeds their group's best.
+    group's maximum: first those with the largest bounds (about ``first_ask`` points in all, at least
+    one a group), then, by growing ranks, those whose bound still exceeds their group's best.  The
+    answer does not depend on ``first_ask``, only the number of points and calls of ``exact`` do.
     """
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     groups = np.asarray(groups, dtype=np.int64).ravel()
@@ -108,7 +109,7 @@ def group_max_distance(mesh: trimesh.Trimesh, points: np.ndarray, groups: np.nda
     rank = np.empty(len(points), dtype=np.int64)
     rank[order] = np.arange(len(points)) - start[groups[order]]
     done = np.zeros(len(points), dtype=bool)
-    k = max(FIRST_ASK // n_groups, 1)          # few calls of ``exact``: each has a fixed cost (trimesh's set-up)
+    k = max(first_ask // n_groups, 1)          # few calls of ``exact``: each has a fixed cost (trimesh's set-up)
     while True:
         open_ = ~done & (bound > best[groups])
         if not open_.any():

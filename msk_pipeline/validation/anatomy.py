@@ -25,6 +25,9 @@ from msk_pipeline.mesh.queries import contains, group_max_distance
 
 #: frames checked at once by :func:`bone_penetration` (bounds its memory, not its answer)
 FRAME_CHUNK = 8
+#: points of the first exact distance query of :func:`_max_distance` (its cost, not its answer: the
+#: one-ring bound nearly always equals the distance, so a few points a group settle its maximum)
+FIRST_ASK = 32
 
 
 def sample_polyline(points: np.ndarray, spacing: float = 5e-4) -> tuple[np.ndarray, np.ndarray]:
@@ -76,7 +79,7 @@ def _distance(mesh: trimesh.Trimesh, pts: np.ndarray) -> np.ndarray:
 
 def _max_distance(mesh: trimesh.Trimesh, pts: np.ndarray, groups: np.ndarray, n_groups: int) -> np.ndarray:
     """Per group, the largest exact distance (:func:`_distance`) of its points to ``mesh``; 0 if none."""
-    best = group_max_distance(mesh, pts, groups, n_groups, exact=lambda p: _distance(mesh, p))
+    best = group_max_distance(mesh, pts, groups, n_groups, exact=lambda p: _distance(mesh, p), first_ask=FIRST_ASK)
     return np.maximum(best, 0.0)
 
 
