@@ -11,15 +11,26 @@ version gives another key.  An entry is written into a temporary folder and rena
 place; one whose files do not have the hashes its ``entry.json`` lists is ignored (and
 replaced by the next store).  Nothing outside ``.msk_cache`` is written, except the run
 folder being restored.
+
+The same folder holds content-keyed values (:class:`ValueCache`): what the ``validate`` stage
+computes from a subject's meshes and rest pose alone (the inside grids of the meshes, the
+rest-pose anatomical checks, figures drawn from the model only), stored under
+``<output root>/.msk_cache/<kind>/<key>`` with the sha256 of their bytes, the key a
+:func:`content_key` of everything the value is computed from (its inputs, parameters, the
+source of the code that computes it and the versions of the libraries it calls).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Protocol
+
+import numpy as np
 
 from msk_pipeline.errors import MskError
 from msk_pipeline.io.atomic import atomic_write_bytes, atomic_write_text, sha256_bytes
@@ -125,3 +136,94 @@ def store(run, stage, key: str, written: list) -> None:
     finally:
         if tmp is not None and not placed:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+# --- content-keyed values ---------------------------------------------------------------------------
+
+
+def _feed(h, value) -> None:
+    """Hash ``value`` into ``h``, its type and structure included (so ``1`` and ``"1"`` differ)."""
+    if isinstance(value, np.ndarray) or isinstance(value, np.generic):
+        a = np.asarray(value)
+        if a.dtype == object:
+            h.update(b"O%d:" % a.ndim + repr(a.shape).encode())
+            for item in a.ravel():
+                _feed(h, item)
+            return
+        h.update(b"A" + a.dtype.str.encode() + repr(a.shape).encode() + b":")
+        h.update(np.ascontiguousarray(a).tobytes())
+    elif isinstance(value, bytes):
+        h.update(b"B%d:" % len(value) + value)
+    elif isinstance(value, str):
+        data = value.encode("utf-8")
+        h.update(b"S%d:" % len(data) + data)
+    elif value is None or isinstance(value, (bool, int, float)):
+        h.update(b"V" + repr(value).encode() + b";")
+    elif isinstance(value, (list, tuple)):
+        h.update(b"L%d:" % len(value))
+        for item in value:
+            _feed(h, item)
+    elif isinstance(value, dict):
+        h.update(b"D%d:" % len(value))
+        for k in sorted(value, key=repr):
+            _feed(h, k)
+            _feed(h, value[k])
+    else:
+        raise TypeError(f"content_key cannot hash a {type(value).__name__}")
+
+
+def content_key(*parts) -> str:
+    """A sha256 of ``parts``: arrays (dtype, shape and bytes), bytes, strings, numbers, None and
+    lists, tuples and dicts of them.  Equal parts give the same key in every process."""
+    h = hashlib.sha256()
+    _feed(h, list(parts))
+    return h.hexdigest()
+
+
+def code_key(*modules) -> str:
+    """A key of the source of ``modules`` (their files' bytes) and the package version: a value
+    computed by them is not reused once their code changed, even within one version."""
+    from msk_pipeline import __version__
+
+    return content_key(__version__, *[Path(m.__file__).read_bytes() for m in modules])
+
+
+class BytesStore(Protocol):
+    """Bytes kept under string keys (:class:`ValueCache`; a dict-backed one in tests)."""
+    def get(self, key: str) -> bytes | None: ...
+    def put(self, key: str, data: bytes) -> None: ...
+
+
+class ValueCache:
+    """Bytes under content keys in ``<output root>/.msk_cache/<kind>/`` (one file per key).
+
+    A file holds the sha256 of its bytes, then the bytes; one that does not match is ignored (and
+    replaced by the next :meth:`put`); a folder that is a symbolic link is neither read nor written.
+    A failed write is left out (the value is recomputed next time), never an error.
+    """
+
+    def __init__(self, output_root, kind: str):
+        self.root = Path(output_root) / CACHE_DIR
+        self.folder = self.root / kind
+
+    def _usable(self) -> bool:
+        return not (self.root.is_symlink() or self.folder.is_symlink())
+
+    def get(self, key: str) -> bytes | None:
+        path = self.folder / key
+        if not self._usable() or path.is_symlink() or not path.is_file():
+            return None
+        try:
+            blob = path.read_bytes()
+        except OSError:
+            return None
+        digest, _, data = blob.partition(b"\n")
+        return data if digest.decode("ascii", "replace") == sha256_bytes(data) else None
+
+    def put(self, key: str, data: bytes) -> None:
+        if not self._usable() or not _safe_name(key) or len(Path(key).parts) != 1:
+            return
+        try:
+            atomic_write_bytes(self.folder / key, sha256_bytes(data).encode("ascii") + b"\n" + data)
+        except MskError:
+            pass

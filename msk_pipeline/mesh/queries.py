@@ -36,12 +36,15 @@ True
 from __future__ import annotations
 
 import hashlib
+import io
 from collections.abc import Callable
 
 import numpy as np
 import trimesh
 from scipy import ndimage
 from scipy.spatial import cKDTree
+
+from msk_pipeline.io.cache import BytesStore
 
 #: points per block of :func:`one_ring_distance` (bounds its memory)
 CHUNK = 50_000
@@ -51,14 +54,42 @@ FIRST_ASK = 2000
 GRID_CELLS = 2_000_000
 
 
+def _mesh_key(mesh: trimesh.Trimesh) -> bytes:
+    return hashlib.blake2b(np.ascontiguousarray(mesh.vertices).tobytes()
+                           + np.ascontiguousarray(mesh.faces).tobytes(), digest_size=16).digest()
+
+
 def cached(mesh: trimesh.Trimesh, name: str, build: Callable):
     """``build(mesh)``, kept on the mesh object for as long as its vertices and faces stay the same."""
-    key = hashlib.blake2b(np.ascontiguousarray(mesh.vertices).tobytes()
-                          + np.ascontiguousarray(mesh.faces).tobytes(), digest_size=16).digest()
+    key = _mesh_key(mesh)
     store = mesh.__dict__.setdefault("_msk_queries", {})
     if name not in store or store[name][0] != key:
         store[name] = (key, build(mesh))
     return store[name][1]
+
+
+def keep_inside_grid(mesh: trimesh.Trimesh, store: BytesStore, code: str) -> bool:
+    """Give ``mesh`` the grid of :func:`contains` from ``store`` if it is there, else build it and put
+    it there; True when it came from ``store``.  The key: the mesh's vertices and faces, the grid's
+    parameters, ``code`` (a key of the code that builds it) and the ray tester that votes."""
+    key = "inside_grid-" + hashlib.sha256(b"".join([
+        _mesh_key(mesh), repr((GRID_CELLS, trimesh.__version__, trimesh.ray.has_embree)).encode(),
+        code.encode()])).hexdigest()
+    data = store.get(key)
+    if data is not None:
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
+                grid = (z["origin"], float(z["h"]), z["state"])
+        except (OSError, ValueError, KeyError):
+            data = None
+        else:
+            mesh.__dict__.setdefault("_msk_queries", {})["inside_grid"] = (_mesh_key(mesh), grid)
+            return True
+    origin, h, state = cached(mesh, "inside_grid", _inside_grid)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, origin=origin, h=np.float64(h), state=state)
+    store.put(key, buf.getvalue())
+    return False
 
 
 def _vertex_tree(mesh: trimesh.Trimesh) -> tuple[cKDTree, np.ndarray]:

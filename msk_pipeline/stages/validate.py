@@ -21,6 +21,7 @@ from msk_pipeline.config.run import RecordedMovementConfig
 from msk_pipeline.core.model import ShoulderModel
 from msk_pipeline.errors import ArtefactError, MskError
 from msk_pipeline.io.atomic import atomic_write_bytes, atomic_write_text, csv_bytes, sha256_file
+from msk_pipeline.io.cache import ValueCache
 from msk_pipeline.io.manifest import RunFolder, config_hash
 from msk_pipeline.io.progress import Progress, no_progress
 from msk_pipeline.model.comparison import other_path_models, path_model_differences
@@ -75,7 +76,8 @@ def _anatomy(run: Run, paths: dict | None, notes: list[str]) -> tuple[dict | Non
         return None, None
     try:
         bones, envelopes, to_global = subject_meshes(run, [str(p) for p in paths["parts"]])
-        return A.anatomical_checks(paths, bones, envelopes, to_global, run.subject.meshes.parts), bones
+        return A.anatomical_checks(paths, bones, envelopes, to_global, run.subject.meshes.parts,
+                                   store=ValueCache(run.output_root, STAGE)), bones
     except MskError as exc:
         notes.append(f"anatomical checks not run: {exc}")
         return None, None
@@ -226,7 +228,7 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
         crossings=crossings, model_arms=model_arms, model=model, kinematics=kinematics_of(run),
         paths=t.get("paths.npz"), bones=bones, penetration=anatomy["anatomy_penetration"] if anatomy else None,
         moments=t.get("moments.csv")),
-        formats=FORMATS)
+        formats=FORMATS, cache=ValueCache(run.output_root, STAGE))
     figures += [T.Figure(section="Sensitivity", name=png.stem, caption=f"{png.name} (sensitivity stage)",
                          png=png.read_bytes()) for png in sorted(folder.root.glob("sensitivity*.png"))]
     compared = {} if differences is None else {"path_model_differences": differences}

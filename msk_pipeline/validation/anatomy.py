@@ -16,12 +16,18 @@ Conventions (decided here, docs/notes/obstacle_set.md):
 
 from __future__ import annotations
 
+import contextlib
+import json
+import sys
+
 import numpy as np
 import pandas as pd
 import trimesh
 
 from msk_pipeline.core.model import A_REST
-from msk_pipeline.mesh.queries import contains, group_max_distance
+from msk_pipeline.io.cache import BytesStore, code_key, content_key
+from msk_pipeline.mesh import queries
+from msk_pipeline.mesh.queries import contains, group_max_distance, keep_inside_grid
 
 #: frames checked at once by :func:`bone_penetration` (bounds its memory, not its answer)
 FRAME_CHUNK = 8
@@ -243,33 +249,81 @@ def attachment_checks(points: np.ndarray, *, line_ids, attachment: str, bone_nam
 PENETRATION_TOLERANCE_MM = 0.5
 
 
-def anatomical_checks(paths: dict, bones: dict, envelopes: dict, to_global: np.ndarray,
-                      parts_spec: dict) -> dict[str, pd.DataFrame]:
-    """Tables of the anatomical checks of a mesh subject's paths (``paths.npz``, Sections 9.1-9.2).
-
-    ``bones`` and ``envelopes`` (part -> mesh): meshes in the global frame (m, rest pose);
-    ``to_global``: the front end's scan -> global 4x4; ``parts_spec``: part -> its ``origin`` and
-    ``insertion`` attachment specs (bone, region) of the subject file.
-    """
-    line_ids = [str(x) for x in paths["line_ids"]]
-    parts = [str(x) for x in paths["parts"]]
-    points = np.asarray(paths["points_m"])
-    envelope = path_envelope_share(points[0], line_ids, parts, envelopes)
-    penetration = bone_penetration(points, np.asarray(paths["rotation"]), bones, line_ids=line_ids,
-                                   angles_deg=np.asarray(paths["angles_deg"]))
-    global_to_scan = np.linalg.inv(to_global) @ np.diag([1000.0, 1000.0, 1000.0, 1.0])
+def _rest_pose_checks(points: np.ndarray, line_ids, parts, bones: dict, envelopes: dict, global_to_scan: np.ndarray,
+                      parts_spec: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The envelope shares and the attachment checks of the rest pose ``points`` (n, K, 3)."""
+    envelope = path_envelope_share(points, line_ids, parts, envelopes)
     checks = []
     for end, index in (("origin", 0), ("insertion", -1)):
         specs = [getattr(parts_spec[p], end) for p in parts]
         regions = [None if s.region is None else (s.region.min_mm, s.region.max_mm) for s in specs]
-        checks.append(attachment_checks(points[0, :, index], line_ids=line_ids, attachment=end,
+        checks.append(attachment_checks(points[:, index], line_ids=line_ids, attachment=end,
                                         bone_names=[s.bone for s in specs], bones=bones, regions=regions,
                                         region_names=[s.region_name or "" for s in specs],
                                         global_to_region=global_to_scan))
+    return envelope, pd.concat(checks, ignore_index=True)
+
+
+def _code() -> str:
+    """A key of the code the cached checks come from (this module, the mesh queries, trimesh's ray tester)."""
+    return content_key(code_key(sys.modules[__name__], queries), trimesh.__version__, bool(trimesh.ray.has_embree))
+
+
+def _rest_pose_key(code: str, points, line_ids, parts, bones, envelopes, global_to_scan, parts_spec) -> str:
+    meshes = {name: (np.asarray(m.vertices), np.asarray(m.faces)) for name, m in {**bones, **envelopes}.items()}
+    specs = {p: parts_spec[p].model_dump(mode="json") if hasattr(parts_spec[p], "model_dump") else repr(parts_spec[p])
+             for p in sorted(set(parts))}
+    return "rest_pose_checks-" + content_key(code, points, list(line_ids), list(parts), meshes, global_to_scan,
+                                             json.dumps(specs, sort_keys=True))
+
+
+def _tables_bytes(tables: tuple[pd.DataFrame, ...]) -> bytes:
+    """The tables as JSON records (floats written exactly: ``repr`` round-trips)."""
+    return json.dumps([{"columns": list(t.columns), "rows": t.to_dict("records")} for t in tables]).encode("utf-8")
+
+
+def _tables_from(data: bytes) -> tuple[pd.DataFrame, ...]:
+    """The tables of :func:`_tables_bytes`, built as the checks build them (a frame from a list of dicts)."""
+    return tuple(pd.DataFrame(t["rows"], columns=t["columns"]) for t in json.loads(data))
+
+
+def anatomical_checks(paths: dict, bones: dict, envelopes: dict, to_global: np.ndarray,
+                      parts_spec: dict, *, store: BytesStore | None = None) -> dict[str, pd.DataFrame]:
+    """Tables of the anatomical checks of a mesh subject's paths (``paths.npz``, Sections 9.1-9.2).
+
+    ``bones`` and ``envelopes`` (part -> mesh): meshes in the global frame (m, rest pose);
+    ``to_global``: the front end's scan -> global 4x4; ``parts_spec``: part -> its ``origin`` and
+    ``insertion`` attachment specs (bone, region) of the subject file.  ``store`` (get and put bytes by
+    key: ``msk_pipeline.io.cache.ValueCache``) keeps what depends on the subject alone between runs:
+    the inside grid of each mesh and the rest-pose checks (envelope shares, attachments), keyed by
+    the content of their inputs and the code; what comes from it is what would be computed.
+    """
+    line_ids = [str(x) for x in paths["line_ids"]]
+    parts = [str(x) for x in paths["parts"]]
+    points = np.asarray(paths["points_m"])
+    global_to_scan = np.linalg.inv(to_global) @ np.diag([1000.0, 1000.0, 1000.0, 1.0])
+    rest = (points[0], line_ids, parts, bones, envelopes, global_to_scan, parts_spec)
+    cached = None
+    if store is not None:
+        code = _code()
+        key = _rest_pose_key(code, *rest)
+        if (data := store.get(key)) is not None:
+            with contextlib.suppress(ValueError, KeyError, TypeError):
+                cached = _tables_from(data)
+        for mesh in {**bones, **({} if cached is not None else envelopes)}.values():
+            keep_inside_grid(mesh, store, code)
+    if cached is not None:
+        envelope, attachments = cached
+    else:
+        envelope, attachments = _rest_pose_checks(*rest)
+        if store is not None:
+            store.put(key, _tables_bytes((envelope, attachments)))
+    penetration = bone_penetration(points, np.asarray(paths["rotation"]), bones, line_ids=line_ids,
+                                   angles_deg=np.asarray(paths["angles_deg"]))
     return {"anatomy_envelope": envelope,
             "anatomy_penetration_summary": penetration_summary(penetration, tolerance_mm=PENETRATION_TOLERANCE_MM),
             "anatomy_penetration": penetration,
-            "anatomy_attachments": pd.concat(checks, ignore_index=True)}
+            "anatomy_attachments": attachments}
 
 
 def anatomy_rows(anatomy: dict, movement: str) -> pd.DataFrame:

@@ -11,6 +11,9 @@ Pure: the stage reads the artefacts and the meshes and hands them in as :class:`
 
 from __future__ import annotations
 
+import contextlib
+import io
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TypeVar
@@ -22,6 +25,8 @@ from msk_pipeline.core.crossings import crossing_angles
 from msk_pipeline.core.kinematics import Kinematics
 from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.errors import MskError
+from msk_pipeline.io.atomic import npz_bytes
+from msk_pipeline.io.cache import BytesStore, code_key, content_key
 from msk_pipeline.validation import plots as P
 from msk_pipeline.validation.anatomy import PENETRATION_TOLERANCE_MM, penetrating_lines, sample_polyline
 from msk_pipeline.validation.emg import PARTS, EmgComparison
@@ -71,6 +76,9 @@ class Entry:
     ``{method}`` and, in ``name``, ``{fig}``: the thesis figure of this movement or part in
     ``fig`` (``"fig9_6_"``), or nothing.  ``plot(inputs, views, key)`` returns a matplotlib figure;
     ``vector``: also written as SVG (the 3-D views are PNG only: thousands of bone faces).
+    ``depends(inputs, views, key)``: all that the figure is drawn from, when that is less than the
+    run (the model alone: the same for every movement of a subject); :func:`build_figures` then
+    keeps its bytes in its ``cache`` under a key of that, of the code and of matplotlib's version.
     """
     name: str
     section: str
@@ -80,6 +88,7 @@ class Entry:
     per: str = "movement"
     fig: Mapping[str, str] = field(default_factory=dict)
     vector: bool = True
+    depends: Callable[[FigureInputs, _Views, str], object] | None = None
 
 
 T = TypeVar("T")
@@ -188,6 +197,17 @@ def _torus_cross_section(inp: FigureInputs, v: _Views, key: str):
                                  title="Torus centres (humerus frame)")
 
 
+def _torus_cross_section_of(inp: FigureInputs, v: _Views, key: str) -> tuple:
+    m = _given(inp.model)
+    e = m.bone_ellipse
+    return (m.torus_h, m.torus_radius, m.line_parts, m.line_ids, e.center, e.a, e.b, m.origin_g, A_REST, m.gh_h)
+
+
+def _attachments_of(inp: FigureInputs, v: _Views, key: str) -> tuple:
+    m = _given(inp.model)
+    return m.origin_g, m.insertion_h, m.line_parts, m.line_ids
+
+
 def _penetrating(inp: FigureInputs, v: _Views, key: str):
     p, paths = _given(v.penetrating), _given(inp.paths)
     parts = [str(x) for x in paths["parts"]]
@@ -263,14 +283,14 @@ CATALOGUE: tuple[Entry, ...] = (
     Entry("fig7_13_torus_cross_section", "Model geometry",
           "Torus centres and circles of radius R in the humerus x-y plane, humeral section used by the bone "
           "correction, and the origins at rest projected on that plane.",
-          _torus_cross_section, ("model",), per="run"),
+          _torus_cross_section, ("model",), per="run", depends=_torus_cross_section_of),
     Entry("fig8_5_attachments", "Model geometry",
           "Attachment points by part: origins (global frame) and insertions (humerus frame).",
           lambda inp, v, key: P.attachments_view(_given(inp.model).origin_g * 1000,
                                                  _given(inp.model).insertion_h * 1000,
                                                  list(_given(inp.model).line_parts), _given(inp.model).line_ids,
                                                  title="Muscle attachments"),
-          ("model",), per="run"),
+          ("model",), per="run", depends=_attachments_of),
     Entry("anatomy_penetrating_lines", "Anatomical checks",
           lambda v: (f"Lines passing through a bone by more than {PENETRATION_TOLERANCE_MM:g} mm, drawn thick at "
                      f"{_given(v.penetrating)['angle']:g} deg (the other lines faint) with the bones they enter (the "
@@ -409,25 +429,55 @@ def figure_name(entry: Entry, key: str) -> str:
     return entry.name.format(fig=entry.fig.get(key, ""), **_fields(key, ""))
 
 
-def _figure(entry: Entry, inp: FigureInputs, views: _Views, key: str, formats) -> Figure:
+def _drawn(entry: Entry, inp: FigureInputs, views: _Views, key: str, formats: list[str]) -> dict:
+    """The entry's figure for ``key`` as bytes (``png``, ``svg`` if asked) and its crossing ``markers``."""
+    fig = entry.plot(inp, views, key)
+    markers = tuple(P.crossing_markers(fig))
+    return {**P.figure_bytes(fig, formats), "markers": markers}
+
+
+def _cached_draw(entry: Entry, inp: FigureInputs, views: _Views, key: str, formats: list[str],
+                 cache: BytesStore) -> dict:
+    """:func:`_drawn`, kept in ``cache`` under a key of what ``entry.depends`` gives (and the code)."""
+    import matplotlib
+
+    assert entry.depends is not None
+    ckey = "figure-" + content_key(code_key(sys.modules[__name__], P), matplotlib.__version__, entry.name, key,
+                                   list(formats), entry.depends(inp, views, key))
+    if (data := cache.get(ckey)) is not None:
+        with contextlib.suppress(OSError, ValueError, KeyError), np.load(io.BytesIO(data), allow_pickle=False) as z:
+            return {**{f: z[f].tobytes() for f in formats}, "markers": tuple(str(m) for m in z["markers"])}
+    out = _drawn(entry, inp, views, key, formats)
+    cache.put(ckey, npz_bytes({**{f: np.frombuffer(out[f], dtype=np.uint8) for f in formats},
+                               "markers": np.array(out["markers"], dtype=str)}))
+    return out
+
+
+def _figure(entry: Entry, inp: FigureInputs, views: _Views, key: str, formats, cache: BytesStore | None = None
+            ) -> Figure:
     """The entry's figure for ``key``; one that marks torus-plane crossings says so and lists them."""
     name = figure_name(entry, key)
     caption = entry.caption(views) if callable(entry.caption) else entry.caption.format(**_fields(key, inp.own))
-    fig = entry.plot(inp, views, key)
-    markers = tuple(P.crossing_markers(fig))
-    b = P.figure_bytes(fig, formats if entry.vector else [f for f in formats if f != "svg"])
+    fmts = list(formats) if entry.vector else [f for f in formats if f != "svg"]
+    b = (_cached_draw(entry, inp, views, key, fmts, cache) if cache is not None and entry.depends is not None
+         else _drawn(entry, inp, views, key, fmts))
+    markers = b["markers"]
     return Figure(section=entry.section, name=name, caption=caption + (CROSSING_CAPTION if markers else ""),
                   png=b["png"], svg=b.get("svg"), markers=markers)
 
 
-def build_figures(inp: FigureInputs, *, formats=("png", "svg")) -> tuple[list[Figure], list[str]]:
-    """Every catalogue entry whose needs are met: per movement of the curves, per part, then per run."""
+def build_figures(inp: FigureInputs, *, formats=("png", "svg"), cache: BytesStore | None = None
+                  ) -> tuple[list[Figure], list[str]]:
+    """Every catalogue entry whose needs are met: per movement of the curves, per part, then per run.
+
+    ``cache`` (get and put bytes by key: ``msk_pipeline.io.cache.ValueCache``) keeps the figures of the
+    entries with ``depends`` between runs (the bytes that would be drawn)."""
     if inp.kinematics is not None and inp.kinematics.is_recorded and inp.simulation is not None:
         from msk_pipeline.validation.recorded_figures import recorded_figures  # against time (issue 13)
         return recorded_figures(inp.simulation, inp.moment_arms, movement=inp.movement, formats=formats), []
     views, notes = _views(inp)
     keys = {"movement": sorted(inp.curves["movement"].unique()), "part": list(PARTS), "run": [inp.movement]}
-    figures = [_figure(entry, inp, views, key, formats)
+    figures = [_figure(entry, inp, views, key, formats, cache)
                for per in ("movement", "part", "run") for key in keys[per]
                for entry in CATALOGUE if entry.per == per and all(NEEDS[n](inp, views, key) for n in entry.needs)]
     return figures, notes
