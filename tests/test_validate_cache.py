@@ -157,3 +157,18 @@ def test_model_figures_from_the_store_are_the_drawn_ones():
     assert store.hits == len(entries)
     for f, m, e in zip(fresh, moved, entries, strict=True):
         assert m.png != f.png and m == F._figure(e, inputs, views, "abduction", ("png", "svg"))
+
+
+def test_packed_plotlyjs_from_the_store_is_the_compressed_script():
+    import base64
+    import gzip
+
+    from msk_pipeline.validation.interactive import _packed
+
+    store = DictStore()
+    js = "var plotly = 1;" * 1000
+    fresh = _packed(js, None)
+    assert gzip.decompress(base64.b64decode(fresh)).decode() == js
+    assert _packed(js, store) == fresh and store.hits == 0
+    assert _packed(js, store) == fresh and store.hits == 1
+    assert _packed(js + " ", store) != fresh                         # another script, another key

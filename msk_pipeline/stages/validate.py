@@ -70,14 +70,14 @@ def _read(folder: RunFolder, notes: list[str] | None = None) -> tuple[dict, dict
     return t, {name: folder.hash_of(name) for name in t}
 
 
-def _anatomy(run: Run, paths: dict | None, notes: list[str]) -> tuple[dict | None, dict | None]:
+def _anatomy(run: Run, paths: dict | None, notes: list[str], cache: ValueCache) -> tuple[dict | None, dict | None]:
     """The anatomical checks and the bone meshes of a mesh subject (None, None for a tables subject)."""
     if run.subject.meshes is None or paths is None:
         return None, None
     try:
         bones, envelopes, to_global = subject_meshes(run, [str(p) for p in paths["parts"]])
         return A.anatomical_checks(paths, bones, envelopes, to_global, run.subject.meshes.parts,
-                                   store=ValueCache(run.output_root, STAGE)), bones
+                                   store=cache), bones
     except MskError as exc:
         notes.append(f"anatomical checks not run: {exc}")
         return None, None
@@ -202,7 +202,8 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
     metrics = M.validate_curves(curves, references)
     summary = M.summarise(metrics[metrics["role"] == "validation"])
     check()
-    anatomy, bones = _anatomy(run, t.get("paths.npz"), notes)
+    cache = ValueCache(run.output_root, STAGE)     # what depends on the subject alone (io.cache)
+    anatomy, bones = _anatomy(run, t.get("paths.npz"), notes, cache)
     check()
     emg_table, onsets = emg_references(reference_dir or DEFAULT_REFERENCE_DIR)
     emg = E.compare_run(emg_table, sim, onsets) if emg_table is not None and sim is not None else None
@@ -228,7 +229,7 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
         crossings=crossings, model_arms=model_arms, model=model, kinematics=kinematics_of(run),
         paths=t.get("paths.npz"), bones=bones, penetration=anatomy["anatomy_penetration"] if anatomy else None,
         moments=t.get("moments.csv")),
-        formats=FORMATS, cache=ValueCache(run.output_root, STAGE))
+        formats=FORMATS, cache=cache)
     figures += [T.Figure(section="Sensitivity", name=png.stem, caption=f"{png.name} (sensitivity stage)",
                          png=png.read_bytes()) for png in sorted(folder.root.glob("sensitivity*.png"))]
     compared = {} if differences is None else {"path_model_differences": differences}
@@ -238,7 +239,7 @@ def run_validate(run: Run, *, reference_dir: str | Path | None = DEFAULT_REFEREN
                      figures)
     check()
     thesis = T.is_thesis_subject(run.subject)
-    view, view_caption = I.view_html(t.get("paths.npz"), bones)
+    view, view_caption = I.view_html(t.get("paths.npz"), bones, cache=cache)
     content = T.ReportContent(
         run_name=run.config.name, date=T.report_date(), package_version=__version__,
         config_text=_config_text(run), inputs=_inputs_table(folder), summary=summary, metrics=out_csv,

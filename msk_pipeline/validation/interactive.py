@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import base64
 import gzip
+import hashlib
 from collections.abc import Mapping
 
 import numpy as np
 
 from msk_pipeline.core.model import A_REST
+from msk_pipeline.io.cache import BytesStore
 
 #: faces kept per bone (decimated for the view; the checks use the full meshes)
 MAX_FACES = 1500
@@ -148,13 +150,27 @@ LOADER = """<script>(function () {
 })();</script>"""
 
 
+def _packed(js: str, cache: BytesStore | None) -> bytes:
+    """plotly.js gzip-compressed (level 9, no time stamp) and base64-encoded, kept in ``cache`` under the
+    sha256 of the script (a second run of the same plotly does not compress it again)."""
+    data = js.encode("utf-8")
+    key = "plotlyjs-" + hashlib.sha256(data).hexdigest()
+    if cache is not None and (packed := cache.get(key)) is not None:
+        return packed
+    packed = base64.b64encode(gzip.compress(data, compresslevel=9, mtime=0))
+    if cache is not None:
+        cache.put(key, packed)
+    return packed
+
+
 def view_html(paths: Mapping[str, np.ndarray] | None, bones: Mapping | None = None, *,
-              every: int = 5) -> tuple[str | None, str]:
+              every: int = 5, cache: BytesStore | None = None) -> tuple[str | None, str]:
     """The view as an HTML fragment and a caption, or ``(None, reason)`` without paths or plotly.
 
     The fragment holds plotly.js once, gzip-compressed and base64-encoded (1.9 MB instead of 4.8 MB),
     the figure as JSON and a loader that unpacks plotly.js in the browser (``DecompressionStream``)
-    and draws the figure: nothing is fetched, the report works offline.
+    and draws the figure: nothing is fetched, the report works offline.  ``cache`` (get and put
+    bytes by key: ``msk_pipeline.io.cache.ValueCache``) keeps the packed plotly.js between runs.
     """
     if paths is None or "points_m" not in paths:
         return None, "no paths.npz: the interactive 3-D view is not drawn"
@@ -164,7 +180,7 @@ def view_html(paths: Mapping[str, np.ndarray] | None, bones: Mapping | None = No
     except ImportError:
         return None, "plotly not installed (pip install plotly): the interactive 3-D view is not drawn"
     fig = pose_view(paths, bones, every=every)
-    packed = base64.b64encode(gzip.compress(get_plotlyjs().encode("utf-8"), compresslevel=9, mtime=0))
+    packed = _packed(get_plotlyjs(), cache)
     figure = pio.to_json(fig, validate=False).replace("</", "<\\/")      # no "</script>" inside the block
     html = (f'<div id="{DIV_ID}" style="height:{fig.layout.height}px"></div>\n'
             f'<script type="application/octet-stream" id="{DIV_ID}-plotlyjs">{packed.decode("ascii")}</script>\n'

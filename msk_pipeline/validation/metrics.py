@@ -167,16 +167,19 @@ def validate_curves(curves: pd.DataFrame, references: pd.DataFrame) -> pd.DataFr
     rows = []
     movements = sorted(curves["movement"].unique()) if len(curves) else []
     group_keys = ["source", "role", "movement", "part", "line_id", "quantity", "aggregate"]
+    by_curve = {key: sel for key, sel in curves.groupby(["movement", "quantity"], sort=False)}
+    aggregated: dict[tuple, pd.DataFrame] = {}        # (movement, quantity, aggregate) -> curves, once each
     for key, ref in references.groupby(group_keys, sort=True, dropna=False):
         source, role, movement, part, line_id, quantity, aggregate = key
         model_q = _SOURCE_QUANTITY.get(quantity, quantity)
         mov = movement
         if quantity == "rest_length" and movement not in movements and movements:
             mov = movements[0]      # rest is the same pose in every movement
-        sel = curves[(curves["movement"] == mov) & (curves["quantity"] == model_q)]
-        if sel.empty:
+        if (mov, model_q) not in by_curve:
             continue
-        agg = aggregate_curves(sel, aggregate)
+        if (mov, model_q, aggregate) not in aggregated:
+            aggregated[mov, model_q, aggregate] = aggregate_curves(by_curve[mov, model_q], aggregate)
+        agg = aggregated[mov, model_q, aggregate]
         agg = agg[agg["part"] == part] if part else agg
         if line_id:
             agg = agg[agg["line_id"] == line_id] if aggregate == "each_line" else agg.iloc[0:0]
