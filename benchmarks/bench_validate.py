@@ -4,7 +4,10 @@ Writes the synthetic subject (scripts/make_synthetic_subject.py) into a temp fol
 repository (configs/ beside data/raw/), runs `msk run` once per frame count (abduction 0-90 deg in
 steps of 1 and 0.6 deg) and then times one more `msk validate` in a fresh process, whose peak
 resident memory it reads with resource.getrusage (and its CPU time: the figure to trust on a busy
-machine).  Takes a few minutes.
+machine).  That validate finds what depends on the subject alone in the value cache the run filled
+(``.msk_cache/validate``: the meshes' inside grids, the rest-pose checks, the model-only figures,
+plotly.js packed), as every validate of a subject after its first does; ``..._cold_...`` times one
+more with that cache emptied first (a subject's first validate).  Takes a few minutes.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _common import bench
+
+from msk_pipeline.io.cache import CACHE_DIR
 
 ROOT = Path(__file__).resolve().parents[1]
 VALIDATE = """
@@ -49,10 +54,13 @@ def main() -> None:
             config = configs / "abduction.yaml"
             config.write_text(config.read_text().replace("step_deg: 1,", f"step_deg: {step},"))
             _python("-m", "msk_pipeline.cli", "run", str(config), cwd=configs.parent)
-            seconds, cpu, peak_mb = map(float, _python("-c", VALIDATE, str(config), cwd=configs.parent).split())
-            bench(f"validate_bundled_{frames}_s", seconds, "s")
-            bench(f"validate_bundled_{frames}_cpu_s", cpu, "s")
-            bench(f"validate_peak_mb_{frames}", peak_mb, "MB")
+            for cold in ("", "_cold"):
+                if cold:
+                    shutil.rmtree(configs.parent / "data" / "processed" / CACHE_DIR / "validate")
+                seconds, cpu, peak_mb = map(float, _python("-c", VALIDATE, str(config), cwd=configs.parent).split())
+                bench(f"validate_bundled_{frames}{cold}_s", seconds, "s")
+                bench(f"validate_bundled_{frames}{cold}_cpu_s", cpu, "s")
+                bench(f"validate_peak_mb_{frames}{cold}", peak_mb, "MB")
 
 
 if __name__ == "__main__":
