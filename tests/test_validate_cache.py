@@ -146,8 +146,8 @@ def test_model_figures_from_the_store_are_the_drawn_ones():
     fresh = [F._figure(e, inputs, views, "abduction", ("png", "svg")) for e in entries]
     store = DictStore()
     cold = [F._figure(e, inputs, views, "abduction", ("png", "svg"), store) for e in entries]
-    warm = [F._figure(e, inputs, views, "abduction", ("png", "svg"), store) for e in entries]
-    assert store.hits == len(entries)
+    warm = [F._figure(e, inputs, views, "flexion", ("png", "svg"), store) for e in entries]
+    assert store.hits == len(entries)                   # drawn from the model alone: the same for flexion
     for f, c, w in zip(fresh, cold, warm, strict=True):
         assert f == c == w and f.png[:8] == b"\x89PNG\r\n\x1a\n" and f.svg
     # a torus centre moved: drawn again, as it is drawn without the store

@@ -72,18 +72,18 @@ def keep_inside_grid(mesh: trimesh.Trimesh, store: BytesStore, code: str) -> boo
     """Give ``mesh`` the grid of :func:`contains` from ``store`` if it is there, else build it and put
     it there; True when it came from ``store``.  The key: the mesh's vertices and faces, the grid's
     parameters, ``code`` (a key of the code that builds it) and the ray tester that votes."""
+    mesh_key = _mesh_key(mesh)
     key = "inside_grid-" + hashlib.sha256(b"".join([
-        _mesh_key(mesh), repr((GRID_CELLS, trimesh.__version__, trimesh.ray.has_embree)).encode(),
-        code.encode()])).hexdigest()
+        mesh_key, repr((GRID_CELLS, trimesh.__version__, trimesh.ray.has_embree)).encode(), code.encode()])).hexdigest()
     data = store.get(key)
     if data is not None:
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as z:
                 grid = (z["origin"], float(z["h"]), z["state"])
         except (OSError, ValueError, KeyError):
-            data = None
+            pass                                      # unreadable: built again and replaced
         else:
-            mesh.__dict__.setdefault("_msk_queries", {})["inside_grid"] = (_mesh_key(mesh), grid)
+            mesh.__dict__.setdefault("_msk_queries", {})["inside_grid"] = (mesh_key, grid)
             return True
     origin, h, state = cached(mesh, "inside_grid", _inside_grid)
     buf = io.BytesIO()

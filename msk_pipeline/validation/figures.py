@@ -76,9 +76,10 @@ class Entry:
     ``{method}`` and, in ``name``, ``{fig}``: the thesis figure of this movement or part in
     ``fig`` (``"fig9_6_"``), or nothing.  ``plot(inputs, views, key)`` returns a matplotlib figure;
     ``vector``: also written as SVG (the 3-D views are PNG only: thousands of bone faces).
-    ``depends(inputs, views, key)``: all that the figure is drawn from, when that is less than the
-    run (the model alone: the same for every movement of a subject); :func:`build_figures` then
-    keeps its bytes in its ``cache`` under a key of that, of the code and of matplotlib's version.
+    ``depends(inputs, views, key)``: all that the figure is drawn from (``key`` too, if the plot uses
+    it), when that is less than the run (the model alone: the same for every movement of a subject);
+    :func:`build_figures` then keeps its bytes in its ``cache`` under a key of that, of the entry's
+    name, the formats, the code and matplotlib's version.
     """
     name: str
     section: str
@@ -442,7 +443,7 @@ def _cached_draw(entry: Entry, inp: FigureInputs, views: _Views, key: str, forma
     import matplotlib
 
     assert entry.depends is not None
-    ckey = "figure-" + content_key(code_key(sys.modules[__name__], P), matplotlib.__version__, entry.name, key,
+    ckey = "figure-" + content_key(code_key(sys.modules[__name__], P), matplotlib.__version__, entry.name,
                                    list(formats), entry.depends(inp, views, key))
     if (data := cache.get(ckey)) is not None:
         with contextlib.suppress(OSError, ValueError, KeyError), np.load(io.BytesIO(data), allow_pickle=False) as z:
