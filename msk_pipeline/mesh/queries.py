@@ -36,12 +36,15 @@ True
 from __future__ import annotations
 
 import hashlib
+import io
 from collections.abc import Callable
 
 import numpy as np
 import trimesh
 from scipy import ndimage
 from scipy.spatial import cKDTree
+
+from msk_pipeline.io.cache import BytesStore
 
 #: points per block of :func:`one_ring_distance` (bounds its memory)
 CHUNK = 50_000
@@ -51,14 +54,42 @@ FIRST_ASK = 2000
 GRID_CELLS = 2_000_000
 
 
+def _mesh_key(mesh: trimesh.Trimesh) -> bytes:
+    return hashlib.blake2b(np.ascontiguousarray(mesh.vertices).tobytes()
+                           + np.ascontiguousarray(mesh.faces).tobytes(), digest_size=16).digest()
+
+
 def cached(mesh: trimesh.Trimesh, name: str, build: Callable):
     """``build(mesh)``, kept on the mesh object for as long as its vertices and faces stay the same."""
-    key = hashlib.blake2b(np.ascontiguousarray(mesh.vertices).tobytes()
-                          + np.ascontiguousarray(mesh.faces).tobytes(), digest_size=16).digest()
+    key = _mesh_key(mesh)
     store = mesh.__dict__.setdefault("_msk_queries", {})
     if name not in store or store[name][0] != key:
         store[name] = (key, build(mesh))
     return store[name][1]
+
+
+def keep_inside_grid(mesh: trimesh.Trimesh, store: BytesStore, code: str) -> bool:
+    """Give ``mesh`` the grid of :func:`contains` from ``store`` if it is there, else build it and put
+    it there; True when it came from ``store``.  The key: the mesh's vertices and faces, the grid's
+    parameters, ``code`` (a key of the code that builds it) and the ray tester that votes."""
+    mesh_key = _mesh_key(mesh)
+    key = "inside_grid-" + hashlib.sha256(b"".join([
+        mesh_key, repr((GRID_CELLS, trimesh.__version__, trimesh.ray.has_embree)).encode(), code.encode()])).hexdigest()
+    data = store.get(key)
+    if data is not None:
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
+                grid = (z["origin"], float(z["h"]), z["state"])
+        except (OSError, ValueError, KeyError):
+            pass                                      # unreadable: built again and replaced
+        else:
+            mesh.__dict__.setdefault("_msk_queries", {})["inside_grid"] = (mesh_key, grid)
+            return True
+    origin, h, state = cached(mesh, "inside_grid", _inside_grid)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, origin=origin, h=np.float64(h), state=state)
+    store.put(key, buf.getvalue())
+    return False
 
 
 def _vertex_tree(mesh: trimesh.Trimesh) -> tuple[cKDTree, np.ndarray]:
@@ -89,13 +120,14 @@ def one_ring_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
 
 
 def group_max_distance(mesh: trimesh.Trimesh, points: np.ndarray, groups: np.ndarray, n_groups: int, *,
-                       exact: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+                       exact: Callable[[np.ndarray], np.ndarray], first_ask: int = FIRST_ASK) -> np.ndarray:
     """Per group ``0..n_groups-1``, the largest ``exact(points)`` of its points (-inf: none or all NaN).
 
     ``exact`` maps (m, 3) points to their distances to ``mesh`` (NaN: not counted), each point's
     answer independent of the others.  It is called only on the points that can hold their
-    group's maximum: first those with the largest bounds (about :data:`FIRST_ASK` points in all),
-    then, by growing ranks, those whose bound still exceeds their group's best.
+    group's maximum: first those with the largest bounds (about ``first_ask`` points in all, at least
+    one a group), then, by growing ranks, those whose bound still exceeds their group's best.  The
+    answer does not depend on ``first_ask``, only the number of points and calls of ``exact`` do.
     """
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     groups = np.asarray(groups, dtype=np.int64).ravel()
@@ -108,7 +140,7 @@ def group_max_distance(mesh: trimesh.Trimesh, points: np.ndarray, groups: np.nda
     rank = np.empty(len(points), dtype=np.int64)
     rank[order] = np.arange(len(points)) - start[groups[order]]
     done = np.zeros(len(points), dtype=bool)
-    k = max(FIRST_ASK // n_groups, 1)          # few calls of ``exact``: each has a fixed cost (trimesh's set-up)
+    k = max(first_ask // n_groups, 1)          # few calls of ``exact``: each has a fixed cost (trimesh's set-up)
     while True:
         open_ = ~done & (bound > best[groups])
         if not open_.any():
