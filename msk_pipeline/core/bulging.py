@@ -27,15 +27,19 @@ def part_midpoints(torus_h: np.ndarray, part_index: np.ndarray, n_parts: int) ->
 
 
 def bulged_centres(torus_h: np.ndarray, part_index: np.ndarray, k: np.ndarray,
-                   n_parts: int) -> np.ndarray:
+                   n_parts: int, midpoints: np.ndarray | None = None) -> np.ndarray:
     """Torus centres after bulging (Eqs. 7.15-7.17), (F, n, 3); Z is unchanged.
+
+    ``midpoints``: :func:`part_midpoints` if the caller has them.
 
     >>> import numpy as np
     >>> t = np.array([[1.0, 0.0, 5.0], [-1.0, 0.0, 5.0]])
     >>> bulged_centres(t, np.array([0, 0]), np.array([[1.5, 1.5]]), 1)[0].tolist()
     [[1.5, 0.0, 5.0], [-1.5, 0.0, 5.0]]
     """
-    mid = part_midpoints(torus_h, part_index, n_parts)[part_index]   # (n, 3)
+    if midpoints is None:
+        midpoints = part_midpoints(torus_h, part_index, n_parts)
+    mid = midpoints[part_index]   # (n, 3)
     v = torus_h - mid
     v[:, 2] = 0.0
     return torus_h[None] + v[None] * (k[..., None] - 1.0)
@@ -55,8 +59,11 @@ def bone_correction(centres: np.ndarray, part_index: np.ndarray, midpoints: np.n
     corrected centres and a (F, n) bool mask of the lines whose group moved.
     The ellipse test is Eq. 7.20, the farthest inside centre Eq. 7.21, the
     shift along ``u = M_b - C_b`` to the intersection closer to ``M_b``
-    Eqs. 7.22-7.24; passes repeat until no centre is inside (Step 7).
+    Eqs. 7.22-7.24; passes repeat until no centre is inside (Step 7).  When no
+    centre is inside, ``centres`` itself is returned.
     """
+    if not (_inside(centres[..., :2], ellipse) < -1e-12).any():
+        return centres, np.zeros(centres.shape[:2], dtype=bool)
     out = centres.copy()
     moved = np.zeros(centres.shape[:2], dtype=bool)
     c = np.asarray(ellipse.center, dtype=float)

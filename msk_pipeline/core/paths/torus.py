@@ -16,8 +16,8 @@ from numpy.typing import ArrayLike
 from msk_pipeline.core.bulging import bone_correction, bulged_centres, part_midpoints
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.model import ShoulderModel
-from msk_pipeline.core.paths.base import PathResult, attachments_h, humerus_result
-from msk_pipeline.core.wrap.torus import WrapSide, wrap_lengths, wrap_side
+from msk_pipeline.core.paths.base import PathResult, humerus_result
+from msk_pipeline.core.wrap.torus import WrapSide, _Arc, _arc, _geometry, wrap_lengths, wrap_side
 from msk_pipeline.errors import InputError
 
 
@@ -36,6 +36,25 @@ def _torus_lengths(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.nd
     rel = np.stack(np.broadcast_arrays(origin_h - centres, insertion_h - centres))
     straight, arc = wrap_lengths(rel, np.broadcast_to(radius, rel.shape[:-1]))
     return straight.sum(axis=0) + arc.sum(axis=0)
+
+
+def _two_sides(o_rel: np.ndarray, i_rel: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray, _Arc]:
+    """Both sides of the paths in one :func:`_arc` call, the values of :func:`_torus_lengths`.
+
+    ``o_rel`` (F, n, 3) and ``i_rel`` (F, n, 3) or (n, 3), the origins and insertions
+    relative to their torus centres; returns the distances ``d`` (2, F, n) of both from
+    the torus axis (origin side first), the lengths (F, n) and the arcs of both sides.
+    An ``i_rel`` (n, 3) is the same at every frame: its ``d`` is computed once.
+    """
+    d = np.empty((2,) + o_rel.shape[:-1])
+    py = np.empty_like(d)
+    np.hypot(o_rel[..., 0], o_rel[..., 1], out=d[0])
+    d[1] = np.hypot(i_rel[..., 0], i_rel[..., 1])
+    py[0] = o_rel[..., 2]
+    py[1] = i_rel[..., 2]
+    a = _arc(d, py, radius)
+    arc = a.arc
+    return d, (a.straight[0] + a.straight[1]) + (arc[0] + arc[1]), a
 
 
 TORUS_RADIUS_RULES = ("smooth", "current", "rest")
@@ -72,16 +91,20 @@ def radius_rule(height: ArrayLike, rest_height: ArrayLike, rule: str = "smooth")
     raise InputError(f"torus_radius must be one of {TORUS_RADIUS_RULES}, not {rule!r}")
 
 
-def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth") -> np.ndarray:
+def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth",
+                rest_origin_h: np.ndarray | None = None) -> np.ndarray:
     """Torus radius (F, n) of every line at the poses of ``origin_h`` (F, n, 3), humerus frame.
 
     The rule acts on the origin's height over the torus plane; the result is
     scaled by the model's radius over Step II at rest (1 unless a radius was
-    given explicitly), so an explicit radius keeps its effect.
+    given explicitly), so an explicit radius keeps its effect.  ``rest_origin_h``:
+    ``model.origin_rest_h`` if the caller has it.
     """
     if rule == "rest":
         return np.broadcast_to(model.torus_radius, origin_h.shape[:2])
-    rest_h = model.origin_rest_h[:, 2] - model.torus_h[:, 2]
+    if rest_origin_h is None:
+        rest_origin_h = model.origin_rest_h
+    rest_h = rest_origin_h[:, 2] - model.torus_h[:, 2]
     rest_dz = np.abs(rest_h)
     scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=rest_dz > 0)
     return radius_rule(origin_h[..., 2] - model.torus_h[:, 2], rest_h, rule) * scale
@@ -102,39 +125,51 @@ class TorusPaths:
 
     def compute(self, model: ShoulderModel, rotation: np.ndarray, *, with_points: bool, arc_points: int,
                 options: TorusOptions) -> PathResult:
-        origin_h, insertion_h = attachments_h(model, rotation)
+        origin_h = model.to_humerus(model.origin_g, rotation)
         n_frames, n = origin_h.shape[:2]
         flags = np.zeros((n_frames, n), dtype=np.int64)
-        k_bulge = np.ones((n_frames, n))
-        centres = np.broadcast_to(model.torus_h, origin_h.shape)
-        radius = pose_radius(model, origin_h, options.torus_radius)
+        rest_h = model.origin_rest_h
+        radius = pose_radius(model, origin_h, options.torus_radius, rest_h)
         if options.bulging:
-            l_all = _torus_lengths(np.concatenate([model.origin_rest_h[None], origin_h]), model.insertion_h,
-                                   model.torus_h, np.concatenate([model.torus_radius[None], radius]))  # L_orig, then L
+            # L_orig (the rest pose with the rest radius), then L at every frame: K = L_orig / L
+            o_rel = np.empty((n_frames + 1, n, 3))
+            np.subtract(rest_h, model.torus_h, out=o_rel[0])
+            np.subtract(origin_h, model.torus_h, out=o_rel[1:])
+            l_all = _two_sides(o_rel, model.insertion_h - model.torus_h,
+                               np.concatenate([model.torus_radius[None], radius]))[1]
             k_bulge = l_all[0] / l_all[1:]
             n_parts = len(model.part_ids)
-            centres = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts)
+            mids = part_midpoints(model.torus_h, model.part_index, n_parts)
+            centres = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts, mids)
             if options.bone_correction_on:
-                mids = part_midpoints(model.torus_h, model.part_index, n_parts)
                 centres, moved = bone_correction(centres, model.part_index, mids, model.bone_ellipse)
-                flags |= moved * PathFlag.BONE_SHIFT
+                if moved.any():
+                    flags |= moved * PathFlag.BONE_SHIFT
+        else:
+            k_bulge = np.ones((n_frames, n))
+            centres = np.broadcast_to(model.torus_h, origin_h.shape)
         points_h = None
         if not with_points:
-            # the insertion side gives only its length and flags to the line of action
-            side_o = wrap_side(origin_h - centres, radius)
-            rel_i = np.broadcast_to(insertion_h, centres.shape) - centres
-            straight_i, arc_i, flags_i = wrap_lengths(rel_i, radius, with_flags=True)
-            lengths = (side_o.straight + straight_i) + (side_o.arc + arc_i)
-            flags |= side_o.flags | flags_i
+            # both sides in one call; the insertion side gives only its length and flags
+            p_o = origin_h - centres
+            d, lengths, a = _two_sides(p_o, model.insertion_h - centres, radius)
+            if a.inside.any() or a.on_axis.any():
+                both = a.flags
+                flags |= both[0] | both[1]
+            a_o = _Arc(*(v[0] if v.ndim == 3 else v for v in a))     # R is (F, n) unless shrunk
+            _, _, q_t, dir_h = _geometry(p_o, d[0], a_o)
+            point_h = q_t + centres
         else:
+            insertion_h = np.broadcast_to(model.insertion_h, origin_h.shape)
             side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, centres, radius)
             flags |= side_o.flags | side_i.flags
             arc_o = side_o.arc_points(arc_points) + centres[:, :, None, :]
             arc_i = side_i.arc_points(arc_points)[:, :, ::-1] + centres[:, :, None, :]
             points_h = np.concatenate([origin_h[:, :, None], arc_o, arc_i[:, :, 1:],
                                        insertion_h[:, :, None]], axis=2)
-        return humerus_result(self.name, model, rotation, lengths=lengths, point_h=side_o.tangent_point + centres,
-                              dir_h=side_o.direction, points_h=points_h, tori_h=np.array(centres),
+            point_h, dir_h = side_o.tangent_point + centres, side_o.direction
+        return humerus_result(self.name, model, rotation, lengths=lengths, point_h=point_h,
+                              dir_h=dir_h, points_h=points_h, tori_h=np.array(centres),
                               k_bulge=k_bulge, flags=flags)
 
 

@@ -23,6 +23,7 @@ Decisions on the damaged equations (docs/interpretation.md):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -58,47 +59,97 @@ class WrapSide:
                 + r * (np.cos(ang)[..., None] * self.e1[..., None, :] + np.sin(ang)[..., None] * e2))
 
 
-def _arc(p_t: np.ndarray, radius: ArrayLike) -> tuple[np.ndarray, ...]:
-    """Steps I-IV for attachments ``p_t`` (S + (3,)): what the lengths and the geometry share.
+class _Arc(NamedTuple):
+    """Steps I-IV for a batch of attachments: what the lengths and the geometry share."""
 
-    Returns ``(d, on_axis, safe_d, R, qx, qy, theta_q, sweep, straight, inside)``; ``R`` is
-    the (possibly shrunk) circle radius, ``qx, qy`` the tangent point in circle coordinates.
+    on_axis: np.ndarray   # P on the torus axis (its direction in the torus plane is undefined)
+    R: np.ndarray         # circle radius, shrunk where P is inside the sphere
+    qx: np.ndarray        # the tangent point in circle coordinates (centre O_s, C at (R, 0))
+    qy: np.ndarray
+    theta_q: np.ndarray   # angle of Q in the circle plane; the arc sweeps -theta_q to C
+    straight: np.ndarray  # length of the straight segment P -> Q
+    inside: np.ndarray    # P inside the sphere
+
+    @property
+    def arc(self) -> np.ndarray:
+        return self.R * np.abs(self.theta_q)
+
+    @property
+    def flags(self) -> np.ndarray:
+        return _flags(self.inside, self.on_axis)
+
+
+def _arc(d: np.ndarray, py: np.ndarray, radius: ArrayLike) -> _Arc:
+    """Steps I-IV from the distance ``d`` of P from the torus axis and its height ``py``.
+
+    ``d``, ``py`` and ``radius`` broadcast against each other (the callers stack
+    both sides of many lines into one call: the cost is the number of numpy calls).
     """
-    R = np.broadcast_to(np.asarray(radius, dtype=float), p_t.shape[:-1])
-    d = np.hypot(p_t[..., 0], p_t[..., 1])
+    R = np.asarray(radius, dtype=float)
     on_axis = d <= 1e-12 * np.maximum(R, 1e-300)
-    safe_d = np.where(on_axis, 1.0, d)
     # Step II: circle coordinates, centre O_s at the origin, C at (R, 0)
     px = R - d
-    py = p_t[..., 2]
     r2 = px * px + py * py
-    inside = r2 < R * R * (1.0 - 1e-12)
-    s = np.sqrt(np.maximum(r2 - R * R, 0.0))
+    rr = R * R
+    inside = r2 < rr * (1.0 - 1e-12)
+    s = np.sqrt(np.maximum(r2 - rr, 0.0))
     safe_r2 = np.where(r2 > 0, r2, 1.0)
     # Step III: the tangent point (Eq. 7.7 without the lost brackets).  Of the two tangents the
     # one on P's side of the torus plane gives the shortest path to C (C lies on the plane's
     # trace, so the two wraps are mirror images): sign = -sign(P_cY), as Eq. 7.7's case split.
-    sign = np.where(py < 0, 1.0, -1.0)
-    qx = (px * R * R - sign * R * py * s) / safe_r2
-    qy = (py * R * R + sign * R * px * s) / safe_r2
-    theta_q = np.arctan2(qy, qx)
+    sign_r = np.where(py < 0, 1.0, -1.0) * R
+    qx = (px * R * R - sign_r * py * s) / safe_r2
+    qy = (py * R * R + sign_r * px * s) / safe_r2
     # Step IV: the arc from Q to C (at angle 0) over P's side, |sweep| <= pi
-    sweep = -theta_q
+    theta_q = np.arctan2(qy, qx)
     straight = s
     if inside.any():
         # Degenerate: P inside the sphere.  The wrapping circle is shrunk to the circle through
         # C, centred on the same ray, that passes through P: radius R' = (d^2 + z^2) / (2 d) < R,
         # so the band lies on it from P to C (no straight part).  Continuous with the regular
         # case at |P_c| = R; flagged (docs/interpretation.md).
+        safe_d = np.where(on_axis, 1.0, d)
         R = np.where(inside, (d * d + py * py) / (2.0 * safe_d), R)
         px_in = R - d                      # circle coordinates of P about the shrunk centre
-        th_in = np.arctan2(py, px_in)
         qx = np.where(inside, px_in, qx)
         qy = np.where(inside, py, qy)
-        theta_q = np.where(inside, th_in, theta_q)
-        sweep = -theta_q
+        theta_q = np.where(inside, np.arctan2(py, px_in), theta_q)
         straight = np.where(inside, 0.0, s)
-    return d, on_axis, safe_d, R, qx, qy, theta_q, sweep, straight, inside
+    return _Arc(on_axis, R, qx, qy, theta_q, straight, inside)
+
+
+def _geometry(p_t: np.ndarray, d: np.ndarray, a: _Arc) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step V for attachments ``p_t`` (S + (3,)) with ``d`` and ``a`` from :func:`_arc`:
+    ``(e1, sphere centre, tangent point, direction)``, each S + (3,), in the torus frame."""
+    x, y = p_t[..., 0], p_t[..., 1]
+    if a.on_axis.any():
+        safe_d = np.where(a.on_axis, 1.0, d)
+        ux = np.where(a.on_axis, 1.0, x / safe_d)
+        uy = np.where(a.on_axis, 0.0, y / safe_d)
+    else:
+        ux, uy = x / d, y / d
+    # e1 = -u points from O_s towards C, e2 = Z
+    e1 = np.empty(np.broadcast_shapes(ux.shape, a.R.shape) + (3,))
+    np.negative(ux, out=e1[..., 0])
+    np.negative(uy, out=e1[..., 1])
+    e1[..., 2] = 0.0
+    centre = -a.R[..., None] * e1
+    q_t = centre + a.qx[..., None] * e1
+    q_t[..., 2] += a.qy
+    # direction at Q back towards P: the circle tangent against the sense of travel (the arc
+    # sweeps -theta_q); for a tangent segment this is (P - Q)/|P - Q|, and it stays defined
+    # when the segment vanishes
+    travel = np.where(a.theta_q > 0, -1.0, 1.0)
+    direction = (travel * np.sin(a.theta_q))[..., None] * e1
+    direction[..., 2] -= travel * np.cos(a.theta_q)
+    flat = a.R <= 0.0
+    if flat.any():
+        # a radius of zero (the origin in the torus plane under the smooth radius rule): the wrap is
+        # the straight segment to C, whose direction back to P is P's own
+        norm = np.linalg.norm(p_t, axis=-1, keepdims=True)
+        flat = flat & (norm[..., 0] > 0.0)
+        direction = np.where(flat[..., None], p_t / np.where(norm > 0, norm, 1.0), direction)
+    return e1, centre, q_t, direction
 
 
 def wrap_lengths(p_t: ArrayLike, radius: ArrayLike, *, with_flags: bool = False) -> tuple[np.ndarray, ...]:
@@ -113,10 +164,11 @@ def wrap_lengths(p_t: ArrayLike, radius: ArrayLike, *, with_flags: bool = False)
     True
     """
     p_t = np.asarray(p_t, dtype=float)
-    _, on_axis, _, R, _, _, _, sweep, straight, inside = _arc(p_t, radius)
+    R = np.broadcast_to(np.asarray(radius, dtype=float), p_t.shape[:-1])
+    a = _arc(np.hypot(p_t[..., 0], p_t[..., 1]), p_t[..., 2], R)
     if with_flags:
-        return straight, R * np.abs(sweep), _flags(inside, on_axis)
-    return straight, R * np.abs(sweep)
+        return a.straight, a.arc, a.flags
+    return a.straight, a.arc
 
 
 def _flags(inside: np.ndarray, on_axis: np.ndarray) -> np.ndarray:
@@ -132,30 +184,12 @@ def wrap_side(p_t: ArrayLike, radius: ArrayLike) -> WrapSide:
     True
     """
     p_t = np.asarray(p_t, dtype=float)
-    d, on_axis, safe_d, R, qx, qy, theta_q, sweep, straight, inside = _arc(p_t, radius)
-    ux = np.where(on_axis, 1.0, p_t[..., 0] / safe_d)
-    uy = np.where(on_axis, 0.0, p_t[..., 1] / safe_d)
-    arc = R * np.abs(sweep)
-    # Step V: back to the torus frame; e1 = -u points from O_s towards C, e2 = Z
-    e1 = np.stack([-ux, -uy, np.zeros_like(d)], axis=-1)
-    centre = -R[..., None] * e1
-    q_t = centre + qx[..., None] * e1
-    q_t[..., 2] += qy
-    # direction at Q back towards P: the circle tangent against the sense of travel; for a
-    # tangent segment this is (P - Q)/|P - Q|, and it stays defined when the segment vanishes
-    travel = np.where(sweep < 0, -1.0, 1.0)
-    direction = (travel * np.sin(theta_q))[..., None] * e1
-    direction[..., 2] -= travel * np.cos(theta_q)
-    flat = R <= 0.0
-    if flat.any():
-        flat &= np.linalg.norm(p_t, axis=-1) > 0.0
-        # a radius of zero (the origin in the torus plane under the smooth radius rule): the wrap is
-        # the straight segment to C, whose direction back to P is P's own
-        norm = np.linalg.norm(p_t, axis=-1, keepdims=True)
-        direction = np.where(flat[..., None], p_t / np.where(norm > 0, norm, 1.0), direction)
-    flags = _flags(inside, on_axis)
-    return WrapSide(straight=straight, arc=arc, tangent_point=q_t, direction=direction,
-                    arc_start=theta_q, arc_sweep=sweep, sphere_center=centre, e1=e1, flags=flags)
+    R = np.broadcast_to(np.asarray(radius, dtype=float), p_t.shape[:-1])
+    d = np.hypot(p_t[..., 0], p_t[..., 1])
+    a = _arc(d, p_t[..., 2], R)
+    e1, centre, q_t, direction = _geometry(p_t, d, a)
+    return WrapSide(straight=a.straight, arc=a.arc, tangent_point=q_t, direction=direction,
+                    arc_start=a.theta_q, arc_sweep=-a.theta_q, sphere_center=centre, e1=e1, flags=a.flags)
 
 
 def arc_length_law_of_cosines(q_t: ArrayLike, c_t: ArrayLike, radius: ArrayLike) -> np.ndarray:
