@@ -27,10 +27,12 @@ def part_midpoints(torus_h: np.ndarray, part_index: np.ndarray, n_parts: int) ->
 
 
 def bulged_centres(torus_h: np.ndarray, part_index: np.ndarray, k: np.ndarray,
-                   n_parts: int, midpoints: np.ndarray | None = None) -> np.ndarray:
+                   n_parts: int, midpoints: np.ndarray | None = None, *,
+                   component_first: bool = False) -> np.ndarray:
     """Torus centres after bulging (Eqs. 7.15-7.17), (F, n, 3); Z is unchanged.
 
-    ``midpoints``: :func:`part_midpoints` if the caller has them.
+    ``midpoints``: :func:`part_midpoints` if the caller has them;
+    ``component_first``: the centres as (3, F, n) (the same values).
 
     >>> import numpy as np
     >>> t = np.array([[1.0, 0.0, 5.0], [-1.0, 0.0, 5.0]])
@@ -39,16 +41,29 @@ def bulged_centres(torus_h: np.ndarray, part_index: np.ndarray, k: np.ndarray,
     """
     if midpoints is None:
         midpoints = part_midpoints(torus_h, part_index, n_parts)
-    mid = midpoints[part_index]   # (n, 3)
-    v = torus_h - mid
+    v = torus_h - midpoints[part_index]   # (n, 3)
     v[:, 2] = 0.0
-    return torus_h[None] + v[None] * (k[..., None] - 1.0)
+    # component first: the per-line constants broadcast along the frames only (a trailing axis
+    # of 3 would make numpy iterate in threes)
+    centres = v.T[:, None, :] * (k - 1.0)
+    centres += torus_h.T[:, None, :]
+    return centres if component_first else np.moveaxis(centres, 0, -1)
+
+
+def _level(x: np.ndarray, y: np.ndarray, ellipse: BoneEllipse) -> np.ndarray:
+    dx = (x - ellipse.center[0]) / ellipse.a
+    dy = (y - ellipse.center[1]) / ellipse.b
+    return dx * dx + dy * dy - 1.0
 
 
 def _inside(xy: np.ndarray, ellipse: BoneEllipse) -> np.ndarray:
-    dx = (xy[..., 0] - ellipse.center[0]) / ellipse.a
-    dy = (xy[..., 1] - ellipse.center[1]) / ellipse.b
-    return dx * dx + dy * dy - 1.0
+    return _level(xy[..., 0], xy[..., 1], ellipse)
+
+
+def any_inside_bone(x: np.ndarray, y: np.ndarray, ellipse: BoneEllipse) -> bool:
+    """Whether any centre ``(x, y)`` (humerus frame) lies inside the bone ellipse (Eq. 7.20),
+    i.e. whether :func:`bone_correction` moves anything."""
+    return bool(np.count_nonzero(_level(x, y, ellipse) < -1e-12))
 
 
 def bone_correction(centres: np.ndarray, part_index: np.ndarray, midpoints: np.ndarray,
@@ -62,7 +77,7 @@ def bone_correction(centres: np.ndarray, part_index: np.ndarray, midpoints: np.n
     Eqs. 7.22-7.24; passes repeat until no centre is inside (Step 7).  When no
     centre is inside, ``centres`` itself is returned.
     """
-    if not (_inside(centres[..., :2], ellipse) < -1e-12).any():
+    if not any_inside_bone(centres[..., 0], centres[..., 1], ellipse):
         return centres, np.zeros(centres.shape[:2], dtype=bool)
     out = centres.copy()
     moved = np.zeros(centres.shape[:2], dtype=bool)

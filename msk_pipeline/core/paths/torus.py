@@ -13,10 +13,10 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import ArrayLike
 
-from msk_pipeline.core.bulging import bone_correction, bulged_centres, part_midpoints
+from msk_pipeline.core.bulging import any_inside_bone, bone_correction, bulged_centres, part_midpoints
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.model import ShoulderModel
-from msk_pipeline.core.paths.base import PathResult, humerus_result
+from msk_pipeline.core.paths.base import PathResult, humerus_result, lines_to_global
 from msk_pipeline.core.wrap.torus import WrapSide, _Arc, _arc, _geometry, wrap_lengths, wrap_side
 from msk_pipeline.errors import InputError
 
@@ -36,25 +36,6 @@ def _torus_lengths(origin_h: np.ndarray, insertion_h: np.ndarray, centres: np.nd
     rel = np.stack(np.broadcast_arrays(origin_h - centres, insertion_h - centres))
     straight, arc = wrap_lengths(rel, np.broadcast_to(radius, rel.shape[:-1]))
     return straight.sum(axis=0) + arc.sum(axis=0)
-
-
-def _two_sides(o_rel: np.ndarray, i_rel: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray, _Arc]:
-    """Both sides of the paths in one :func:`_arc` call, the values of :func:`_torus_lengths`.
-
-    ``o_rel`` (F, n, 3) and ``i_rel`` (F, n, 3) or (n, 3), the origins and insertions
-    relative to their torus centres; returns the distances ``d`` (2, F, n) of both from
-    the torus axis (origin side first), the lengths (F, n) and the arcs of both sides.
-    An ``i_rel`` (n, 3) is the same at every frame: its ``d`` is computed once.
-    """
-    d = np.empty((2,) + o_rel.shape[:-1])
-    py = np.empty_like(d)
-    np.hypot(o_rel[..., 0], o_rel[..., 1], out=d[0])
-    d[1] = np.hypot(i_rel[..., 0], i_rel[..., 1])
-    py[0] = o_rel[..., 2]
-    py[1] = i_rel[..., 2]
-    a = _arc(d, py, radius)
-    arc = a.arc
-    return d, (a.straight[0] + a.straight[1]) + (arc[0] + arc[1]), a
 
 
 TORUS_RADIUS_RULES = ("smooth", "current", "rest")
@@ -91,23 +72,39 @@ def radius_rule(height: ArrayLike, rest_height: ArrayLike, rule: str = "smooth")
     raise InputError(f"torus_radius must be one of {TORUS_RADIUS_RULES}, not {rule!r}")
 
 
-def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth",
-                rest_origin_h: np.ndarray | None = None) -> np.ndarray:
+def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth") -> np.ndarray:
     """Torus radius (F, n) of every line at the poses of ``origin_h`` (F, n, 3), humerus frame.
 
     The rule acts on the origin's height over the torus plane; the result is
     scaled by the model's radius over Step II at rest (1 unless a radius was
-    given explicitly), so an explicit radius keeps its effect.  ``rest_origin_h``:
-    ``model.origin_rest_h`` if the caller has it.
+    given explicitly), so an explicit radius keeps its effect.
     """
     if rule == "rest":
         return np.broadcast_to(model.torus_radius, origin_h.shape[:2])
-    if rest_origin_h is None:
-        rest_origin_h = model.origin_rest_h
+    return _rule_radius(model, origin_h[..., 2] - model.torus_h[:, 2], model.origin_rest_h, rule)
+
+
+def _rule_radius(model: ShoulderModel, height: np.ndarray, rest_origin_h: np.ndarray, rule: str) -> np.ndarray:
+    """:func:`pose_radius` from the heights (F, n) over the torus plane (or their absolute values:
+    the rules depend on ``|h|`` alone) and ``model.origin_rest_h``."""
     rest_h = rest_origin_h[:, 2] - model.torus_h[:, 2]
     rest_dz = np.abs(rest_h)
     scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=rest_dz > 0)
-    return radius_rule(origin_h[..., 2] - model.torus_h[:, 2], rest_h, rule) * scale
+    return radius_rule(height, rest_h, rule) * scale
+
+
+def _origins_h(model: ShoulderModel, rotation: np.ndarray) -> np.ndarray:
+    """The origins in the humerus frame, component first (3, F, n): the values of
+    ``model.to_humerus(model.origin_g, rotation)`` from one matrix product for all frames
+    (the BLAS computes each element alone; with a single line numpy takes its vector route,
+    so there the per-frame product is kept)."""
+    n_frames, n = len(rotation), len(model.origin_g)
+    if n < 2:
+        return np.ascontiguousarray(np.moveaxis(model.to_humerus(model.origin_g, rotation), -1, 0))
+    g = model.origin_g @ np.ascontiguousarray(rotation.transpose(1, 0, 2)).reshape(3, 3 * n_frames)
+    out = np.empty((3, n_frames, n))
+    np.add(g.reshape(n, n_frames, 3).transpose(2, 1, 0), model.gh_h[:, None, None], out=out)
+    return out
 
 
 @dataclass(frozen=True)
@@ -125,52 +122,82 @@ class TorusPaths:
 
     def compute(self, model: ShoulderModel, rotation: np.ndarray, *, with_points: bool, arc_points: int,
                 options: TorusOptions) -> PathResult:
-        origin_h = model.to_humerus(model.origin_g, rotation)
-        n_frames, n = origin_h.shape[:2]
+        # Component first ((3, F, n) or (F, n) per component), all operands of one numpy call of one
+        # shape where it matters: the arrays are small, so the cost is the number of numpy calls, and a
+        # broadcast or strided operand costs several.  The values are those of the vector (F, n, 3) form.
+        o = _origins_h(model, rotation)                            # (3, F, n)
+        n_frames, n = o.shape[1:]
         flags = np.zeros((n_frames, n), dtype=np.int64)
+        t = model.torus_h.T[:, None, :]                           # (3, 1, n)
         rest_h = model.origin_rest_h
-        radius = pose_radius(model, origin_h, options.torus_radius, rest_h)
+        o_rel = np.empty((3, n_frames + 1, n))                     # origins about the centres: rest, then frames
+        o_rel[:, 0] = (rest_h - model.torus_h).T
+        np.subtract(o, t, out=o_rel[:, 1:])
+        # |height| over the torus plane (all the radius rules and the lengths need), and the radius
+        # (F + 1, n): the model's at rest (L_orig of Step III), the rule's at every frame
+        lines = np.empty((2, 2, n_frames + 1, n))                  # (d, |py|) x (origin, insertion side)
+        height = np.abs(o_rel[2], out=lines[1, 0])
+        radius_all = np.empty((2, n_frames + 1, n))
+        radius_all[0, 0] = model.torus_radius
+        if options.torus_radius == "rest":
+            radius_all[0, 1:] = model.torus_radius
+        else:
+            radius_all[0, 1:] = _rule_radius(model, height[1:], rest_h, options.torus_radius)
+        radius_all[1] = radius_all[0]                             # both sides
+        radius = radius_all[0, 1:]
         if options.bulging:
-            # L_orig (the rest pose with the rest radius), then L at every frame: K = L_orig / L
-            o_rel = np.empty((n_frames + 1, n, 3))
-            np.subtract(rest_h, model.torus_h, out=o_rel[0])
-            np.subtract(origin_h, model.torus_h, out=o_rel[1:])
-            l_all = _two_sides(o_rel, model.insertion_h - model.torus_h,
-                               np.concatenate([model.torus_radius[None], radius]))[1]
+            # K = L_orig / L (Eq. 7.13).  The lengths depend on |py| alone (P's mirror image in the
+            # torus plane has the same path), which spares the sign of Eq. 7.7
+            i_rel = model.insertion_h - model.torus_h
+            np.hypot(o_rel[0], o_rel[1], out=lines[0, 0])
+            lines[0, 1] = np.hypot(i_rel[:, 0], i_rel[:, 1])       # the same at every frame
+            lines[1, 1] = np.abs(i_rel[:, 2])
+            a = _arc(lines[0], lines[1], radius_all)
+            arc = a.arc
+            l_all = (a.straight[0] + a.straight[1]) + (arc[0] + arc[1])
             k_bulge = l_all[0] / l_all[1:]
             n_parts = len(model.part_ids)
             mids = part_midpoints(model.torus_h, model.part_index, n_parts)
-            centres = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts, mids)
-            if options.bone_correction_on:
-                centres, moved = bone_correction(centres, model.part_index, mids, model.bone_ellipse)
-                if moved.any():
-                    flags |= moved * PathFlag.BONE_SHIFT
+            c = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts, mids, component_first=True)
+            if options.bone_correction_on and any_inside_bone(c[0], c[1], model.bone_ellipse):
+                centres, moved = bone_correction(np.ascontiguousarray(np.moveaxis(c, 0, -1)), model.part_index,
+                                                 mids, model.bone_ellipse)
+                c = np.ascontiguousarray(np.moveaxis(centres, -1, 0))
+                flags |= moved * PathFlag.BONE_SHIFT
         else:
             k_bulge = np.ones((n_frames, n))
-            centres = np.broadcast_to(model.torus_h, origin_h.shape)
-        points_h = None
-        if not with_points:
-            # both sides in one call; the insertion side gives only its length and flags
-            p_o = origin_h - centres
-            d, lengths, a = _two_sides(p_o, model.insertion_h - centres, radius)
-            if a.inside.any() or a.on_axis.any():
-                both = a.flags
-                flags |= both[0] | both[1]
-            a_o = _Arc(*(v[0] if v.ndim == 3 else v for v in a))     # R is (F, n) unless shrunk
-            _, _, q_t, dir_h = _geometry(p_o, d[0], a_o)
-            point_h = q_t + centres
-        else:
+            c = np.broadcast_to(t, o.shape)
+        tori_h = np.ascontiguousarray(np.moveaxis(c, 0, -1))      # (F, n, 3)
+        if with_points:
+            origin_h = np.ascontiguousarray(np.moveaxis(o, 0, -1))
             insertion_h = np.broadcast_to(model.insertion_h, origin_h.shape)
-            side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, centres, radius)
+            side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, tori_h, radius)
             flags |= side_o.flags | side_i.flags
-            arc_o = side_o.arc_points(arc_points) + centres[:, :, None, :]
-            arc_i = side_i.arc_points(arc_points)[:, :, ::-1] + centres[:, :, None, :]
+            arc_o = side_o.arc_points(arc_points) + tori_h[:, :, None, :]
+            arc_i = side_i.arc_points(arc_points)[:, :, ::-1] + tori_h[:, :, None, :]
             points_h = np.concatenate([origin_h[:, :, None], arc_o, arc_i[:, :, 1:],
                                        insertion_h[:, :, None]], axis=2)
-            point_h, dir_h = side_o.tangent_point + centres, side_o.direction
-        return humerus_result(self.name, model, rotation, lengths=lengths, point_h=point_h,
-                              dir_h=dir_h, points_h=points_h, tori_h=np.array(centres),
-                              k_bulge=k_bulge, flags=flags)
+            return humerus_result(self.name, model, rotation, lengths=lengths,
+                                  point_h=side_o.tangent_point + tori_h, dir_h=side_o.direction,
+                                  points_h=points_h, tori_h=tori_h, k_bulge=k_bulge, flags=flags)
+        # both sides in one call; the insertion side gives only its length and flags
+        rel = np.empty((3, 2, n_frames, n))                        # (x, y, z) x (origin, insertion side)
+        np.subtract(o, c, out=rel[:, 0])
+        np.subtract(model.insertion_h.T[:, None, :], c, out=rel[:, 1])
+        d = np.hypot(rel[0], rel[1])
+        a = _arc(d, rel[2], radius_all[:, 1:])
+        arc = a.arc
+        lengths = (a.straight[0] + a.straight[1]) + (arc[0] + arc[1])
+        if np.count_nonzero(a.inside) or np.count_nonzero(a.on_axis):
+            both = a.flags
+            flags |= both[0] | both[1]
+        a_o = _Arc(*(v[0] for v in a))
+        _, _, q_t, direction = _geometry(rel[0, 0], rel[1, 0], rel[2, 0], d[0], a_o)
+        q_t += c                                                   # the action point, humerus frame
+        q_t -= model.gh_h[:, None, None]
+        action_point, action_dir = lines_to_global(rotation, np.moveaxis(q_t, 0, -1), np.moveaxis(direction, 0, -1))
+        return PathResult(model=self.name, lengths=lengths, action_point=action_point, action_dir=action_dir,
+                          points=np.empty((n_frames, n, 0, 3)), tori_h=tori_h, k_bulge=k_bulge, flags=flags)
 
 
 def torus_rest_lengths(model: ShoulderModel) -> np.ndarray:

@@ -79,13 +79,15 @@ class _Arc(NamedTuple):
         return _flags(self.inside, self.on_axis)
 
 
-def _arc(d: np.ndarray, py: np.ndarray, radius: ArrayLike) -> _Arc:
-    """Steps I-IV from the distance ``d`` of P from the torus axis and its height ``py``.
+def _arc(d: np.ndarray, py: np.ndarray, R: np.ndarray) -> _Arc:
+    """Steps I-IV from the distance ``d`` of P from the torus axis, its height ``py`` and ``R``.
 
-    ``d``, ``py`` and ``radius`` broadcast against each other (the callers stack
-    both sides of many lines into one call: the cost is the number of numpy calls).
+    The three have one shape (the callers stack both sides of many lines into
+    contiguous arrays: on these small arrays the cost is the number of numpy calls,
+    and a broadcast or strided operand costs several of them).  The lengths
+    (``straight``, ``arc``) are those of P's mirror image in the torus plane, so a
+    caller that needs only them may pass ``|py|``.
     """
-    R = np.asarray(radius, dtype=float)
     on_axis = d <= 1e-12 * np.maximum(R, 1e-300)
     # Step II: circle coordinates, centre O_s at the origin, C at (R, 0)
     px = R - d
@@ -93,17 +95,18 @@ def _arc(d: np.ndarray, py: np.ndarray, radius: ArrayLike) -> _Arc:
     rr = R * R
     inside = r2 < rr * (1.0 - 1e-12)
     s = np.sqrt(np.maximum(r2 - rr, 0.0))
-    safe_r2 = np.where(r2 > 0, r2, 1.0)
+    safe_r2 = r2 if np.count_nonzero(r2 > 0) == r2.size else np.where(r2 > 0, r2, 1.0)
     # Step III: the tangent point (Eq. 7.7 without the lost brackets).  Of the two tangents the
     # one on P's side of the torus plane gives the shortest path to C (C lies on the plane's
     # trace, so the two wraps are mirror images): sign = -sign(P_cY), as Eq. 7.7's case split.
-    sign_r = np.where(py < 0, 1.0, -1.0) * R
+    below = py < 0
+    sign_r = np.where(below, 1.0, -1.0) * R if np.count_nonzero(below) else -R
     qx = (px * R * R - sign_r * py * s) / safe_r2
     qy = (py * R * R + sign_r * px * s) / safe_r2
     # Step IV: the arc from Q to C (at angle 0) over P's side, |sweep| <= pi
     theta_q = np.arctan2(qy, qx)
     straight = s
-    if inside.any():
+    if np.count_nonzero(inside):
         # Degenerate: P inside the sphere.  The wrapping circle is shrunk to the circle through
         # C, centred on the same ray, that passes through P: radius R' = (d^2 + z^2) / (2 d) < R,
         # so the band lies on it from P to C (no straight part).  Continuous with the regular
@@ -118,38 +121,47 @@ def _arc(d: np.ndarray, py: np.ndarray, radius: ArrayLike) -> _Arc:
     return _Arc(on_axis, R, qx, qy, theta_q, straight, inside)
 
 
-def _geometry(p_t: np.ndarray, d: np.ndarray, a: _Arc) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Step V for attachments ``p_t`` (S + (3,)) with ``d`` and ``a`` from :func:`_arc`:
-    ``(e1, sphere centre, tangent point, direction)``, each S + (3,), in the torus frame."""
-    x, y = p_t[..., 0], p_t[..., 1]
-    if a.on_axis.any():
+def _geometry(x: np.ndarray, y: np.ndarray, z: np.ndarray, d: np.ndarray,
+              a: _Arc) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step V for the attachments ``(x, y, z)`` with ``d`` and ``a`` from :func:`_arc` (one shape S):
+    ``(e1, sphere centre, tangent point, direction)``, each (3,) + S (component first), torus frame."""
+    if np.count_nonzero(a.on_axis):
         safe_d = np.where(a.on_axis, 1.0, d)
         ux = np.where(a.on_axis, 1.0, x / safe_d)
         uy = np.where(a.on_axis, 0.0, y / safe_d)
     else:
         ux, uy = x / d, y / d
     # e1 = -u points from O_s towards C, e2 = Z
-    e1 = np.empty(np.broadcast_shapes(ux.shape, a.R.shape) + (3,))
-    np.negative(ux, out=e1[..., 0])
-    np.negative(uy, out=e1[..., 1])
-    e1[..., 2] = 0.0
-    centre = -a.R[..., None] * e1
-    q_t = centre + a.qx[..., None] * e1
-    q_t[..., 2] += a.qy
+    e1 = np.empty((3,) + np.shape(ux))
+    np.negative(ux, out=e1[0, ...])
+    np.negative(uy, out=e1[1, ...])
+    e1[2, ...] = 0.0
+    centre = -a.R * e1
+    q_t = centre + a.qx * e1
+    q_t[2, ...] += a.qy
     # direction at Q back towards P: the circle tangent against the sense of travel (the arc
     # sweeps -theta_q); for a tangent segment this is (P - Q)/|P - Q|, and it stays defined
     # when the segment vanishes
     travel = np.where(a.theta_q > 0, -1.0, 1.0)
-    direction = (travel * np.sin(a.theta_q))[..., None] * e1
-    direction[..., 2] -= travel * np.cos(a.theta_q)
+    direction = (travel * np.sin(a.theta_q)) * e1
+    direction[2, ...] -= travel * np.cos(a.theta_q)
     flat = a.R <= 0.0
-    if flat.any():
+    if np.count_nonzero(flat):
         # a radius of zero (the origin in the torus plane under the smooth radius rule): the wrap is
         # the straight segment to C, whose direction back to P is P's own
-        norm = np.linalg.norm(p_t, axis=-1, keepdims=True)
-        flat = flat & (norm[..., 0] > 0.0)
-        direction = np.where(flat[..., None], p_t / np.where(norm > 0, norm, 1.0), direction)
+        p_t = np.stack(np.broadcast_arrays(x, y, z), axis=-1)
+        norm = np.linalg.norm(p_t, axis=-1)
+        flat = flat & (norm > 0.0)
+        direction = np.where(flat, np.moveaxis(p_t, -1, 0) / np.where(norm > 0, norm, 1.0), direction)
     return e1, centre, q_t, direction
+
+
+def _components(p_t: np.ndarray, radius: ArrayLike) -> tuple[np.ndarray, np.ndarray, _Arc]:
+    """``(d, R, arc)`` of attachments ``p_t`` (S + (3,)): the distance from the torus axis,
+    the radius broadcast to S and :func:`_arc`."""
+    R = np.broadcast_to(np.asarray(radius, dtype=float), p_t.shape[:-1]).copy()
+    d = np.hypot(p_t[..., 0], p_t[..., 1])
+    return d, R, _arc(d, p_t[..., 2].copy(), R)
 
 
 def wrap_lengths(p_t: ArrayLike, radius: ArrayLike, *, with_flags: bool = False) -> tuple[np.ndarray, ...]:
@@ -163,9 +175,7 @@ def wrap_lengths(p_t: ArrayLike, radius: ArrayLike, *, with_flags: bool = False)
     >>> [float(v) for v in wrap_lengths(p, r)] == [float(side.straight), float(side.arc)]
     True
     """
-    p_t = np.asarray(p_t, dtype=float)
-    R = np.broadcast_to(np.asarray(radius, dtype=float), p_t.shape[:-1])
-    a = _arc(np.hypot(p_t[..., 0], p_t[..., 1]), p_t[..., 2], R)
+    _, _, a = _components(np.asarray(p_t, dtype=float), radius)
     if with_flags:
         return a.straight, a.arc, a.flags
     return a.straight, a.arc
@@ -184,10 +194,9 @@ def wrap_side(p_t: ArrayLike, radius: ArrayLike) -> WrapSide:
     True
     """
     p_t = np.asarray(p_t, dtype=float)
-    R = np.broadcast_to(np.asarray(radius, dtype=float), p_t.shape[:-1])
-    d = np.hypot(p_t[..., 0], p_t[..., 1])
-    a = _arc(d, p_t[..., 2], R)
-    e1, centre, q_t, direction = _geometry(p_t, d, a)
+    d, _, a = _components(p_t, radius)
+    e1, centre, q_t, direction = (np.ascontiguousarray(np.moveaxis(v, 0, -1))
+                                  for v in _geometry(p_t[..., 0], p_t[..., 1], p_t[..., 2], d, a))
     return WrapSide(straight=a.straight, arc=a.arc, tangent_point=q_t, direction=direction,
                     arc_start=a.theta_q, arc_sweep=-a.theta_q, sphere_center=centre, e1=e1, flags=a.flags)
 
