@@ -63,13 +63,30 @@ def radius_rule(height: ArrayLike, rest_height: ArrayLike, rule: str = "smooth")
     h = np.asarray(height, dtype=float)
     h0 = np.abs(np.asarray(rest_height, dtype=float))
     if rule == "smooth":
-        den = h0 * h0 + h * h
-        return np.divide(2.0 * h0 * h * h, den, out=np.zeros(np.broadcast(h, h0).shape), where=den > 0)
+        # the per-line constants h0^2 and 2 h0 spread over the frames first: numpy then runs each
+        # call on operands of one shape (a broadcast operand costs several calls)
+        shape = np.broadcast(h, h0).shape
+        den = _spread(h0 * h0, shape)
+        den += h * h
+        num = _spread(2.0 * h0, shape)
+        num *= h
+        num *= h
+        positive = den > 0
+        if np.count_nonzero(positive) == den.size:
+            return num / den
+        return np.divide(num, den, out=np.zeros(shape), where=positive)
     if rule == "current":
         return np.abs(h) + 0.0 * h0
     if rule == "rest":
         return np.broadcast_to(h0, np.broadcast(h, h0).shape).copy()
     raise InputError(f"torus_radius must be one of {TORUS_RADIUS_RULES}, not {rule!r}")
+
+
+def _spread(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``a`` broadcast to ``shape``, as a new contiguous array."""
+    out = np.empty(shape)
+    out[...] = a
+    return out
 
 
 def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth") -> np.ndarray:
@@ -89,8 +106,14 @@ def _rule_radius(model: ShoulderModel, height: np.ndarray, rest_origin_h: np.nda
     the rules depend on ``|h|`` alone) and ``model.origin_rest_h``."""
     rest_h = rest_origin_h[:, 2] - model.torus_h[:, 2]
     rest_dz = np.abs(rest_h)
-    scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=rest_dz > 0)
-    return radius_rule(height, rest_h, rule) * scale
+    positive = rest_dz > 0
+    if np.count_nonzero(positive) == positive.size:
+        scale = model.torus_radius / rest_dz
+    else:
+        scale = np.divide(model.torus_radius, rest_dz, out=np.ones_like(rest_dz), where=positive)
+    radius = radius_rule(height, rest_h, rule)
+    radius *= _spread(scale, radius.shape)
+    return radius
 
 
 def _origins_h(model: ShoulderModel, rotation: np.ndarray) -> np.ndarray:
@@ -100,11 +123,12 @@ def _origins_h(model: ShoulderModel, rotation: np.ndarray) -> np.ndarray:
     so there the per-frame product is kept)."""
     n_frames, n = len(rotation), len(model.origin_g)
     if n < 2:
-        return np.ascontiguousarray(np.moveaxis(model.to_humerus(model.origin_g, rotation), -1, 0))
-    g = model.origin_g @ np.ascontiguousarray(rotation.transpose(1, 0, 2)).reshape(3, 3 * n_frames)
-    out = np.empty((3, n_frames, n))
-    np.add(g.reshape(n, n_frames, 3).transpose(2, 1, 0), model.gh_h[:, None, None], out=out)
-    return out
+        return np.ascontiguousarray(model.to_humerus(model.origin_g, rotation).transpose(2, 0, 1))
+    rows = np.ascontiguousarray(rotation.transpose(2, 0, 1)).reshape(3 * n_frames, 3)   # A[f, :, i]
+    o = (rows @ model.origin_g.T).reshape(3, n_frames, n)
+    for i in range(3):
+        o[i] += model.gh_h[i]
+    return o
 
 
 @dataclass(frozen=True)
@@ -148,10 +172,10 @@ class TorusPaths:
         if options.bulging:
             # K = L_orig / L (Eq. 7.13).  The lengths depend on |py| alone (P's mirror image in the
             # torus plane has the same path), which spares the sign of Eq. 7.7
-            i_rel = model.insertion_h - model.torus_h
+            i_rel = np.ascontiguousarray((model.insertion_h - model.torus_h).T)
             np.hypot(o_rel[0], o_rel[1], out=lines[0, 0])
-            lines[0, 1] = np.hypot(i_rel[:, 0], i_rel[:, 1])       # the same at every frame
-            lines[1, 1] = np.abs(i_rel[:, 2])
+            lines[0, 1] = np.hypot(i_rel[0], i_rel[1])             # the same at every frame
+            lines[1, 1] = np.abs(i_rel[2])
             a = _arc(lines[0], lines[1], radius_all)
             arc = a.arc
             l_all = (a.straight[0] + a.straight[1]) + (arc[0] + arc[1])
@@ -160,16 +184,16 @@ class TorusPaths:
             mids = part_midpoints(model.torus_h, model.part_index, n_parts)
             c = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts, mids, component_first=True)
             if options.bone_correction_on and any_inside_bone(c[0], c[1], model.bone_ellipse):
-                centres, moved = bone_correction(np.ascontiguousarray(np.moveaxis(c, 0, -1)), model.part_index,
+                centres, moved = bone_correction(np.ascontiguousarray(c.transpose(1, 2, 0)), model.part_index,
                                                  mids, model.bone_ellipse)
-                c = np.ascontiguousarray(np.moveaxis(centres, -1, 0))
+                c = np.ascontiguousarray(centres.transpose(2, 0, 1))
                 flags |= moved * PathFlag.BONE_SHIFT
         else:
             k_bulge = np.ones((n_frames, n))
             c = np.broadcast_to(t, o.shape)
-        tori_h = np.ascontiguousarray(np.moveaxis(c, 0, -1))      # (F, n, 3)
+        tori_h = np.ascontiguousarray(c.transpose(1, 2, 0))       # (F, n, 3)
         if with_points:
-            origin_h = np.ascontiguousarray(np.moveaxis(o, 0, -1))
+            origin_h = np.ascontiguousarray(o.transpose(1, 2, 0))
             insertion_h = np.broadcast_to(model.insertion_h, origin_h.shape)
             side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, tori_h, radius)
             flags |= side_o.flags | side_i.flags
@@ -185,17 +209,18 @@ class TorusPaths:
         np.subtract(o, c, out=rel[:, 0])
         np.subtract(model.insertion_h.T[:, None, :], c, out=rel[:, 1])
         d = np.hypot(rel[0], rel[1])
-        a = _arc(d, rel[2], radius_all[:, 1:])
+        a = _arc(d, rel[2], np.ascontiguousarray(radius_all[:, 1:]))
         arc = a.arc
         lengths = (a.straight[0] + a.straight[1]) + (arc[0] + arc[1])
         if np.count_nonzero(a.inside) or np.count_nonzero(a.on_axis):
             both = a.flags
             flags |= both[0] | both[1]
-        a_o = _Arc(*(v[0] for v in a))
+        a_o = _Arc._make([v[0] for v in a])
         _, _, q_t, direction = _geometry(rel[0, 0], rel[1, 0], rel[2, 0], d[0], a_o)
         q_t += c                                                   # the action point, humerus frame
-        q_t -= model.gh_h[:, None, None]
-        action_point, action_dir = lines_to_global(rotation, np.moveaxis(q_t, 0, -1), np.moveaxis(direction, 0, -1))
+        for i in range(3):
+            q_t[i] -= model.gh_h[i]                                # about the GH centre
+        action_point, action_dir = lines_to_global(rotation, q_t.transpose(1, 2, 0), direction.transpose(1, 2, 0))
         return PathResult(model=self.name, lengths=lengths, action_point=action_point, action_dir=action_dir,
                           points=np.empty((n_frames, n, 0, 3)), tori_h=tori_h, k_bulge=k_bulge, flags=flags)
 

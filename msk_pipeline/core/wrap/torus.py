@@ -136,14 +136,14 @@ def _geometry(x: np.ndarray, y: np.ndarray, z: np.ndarray, d: np.ndarray,
     np.negative(ux, out=e1[0, ...])
     np.negative(uy, out=e1[1, ...])
     e1[2, ...] = 0.0
-    centre = -a.R * e1
-    q_t = centre + a.qx * e1
+    centre = _times(-a.R, e1)
+    q_t = centre + _times(a.qx, e1)
     q_t[2, ...] += a.qy
     # direction at Q back towards P: the circle tangent against the sense of travel (the arc
     # sweeps -theta_q); for a tangent segment this is (P - Q)/|P - Q|, and it stays defined
     # when the segment vanishes
     travel = np.where(a.theta_q > 0, -1.0, 1.0)
-    direction = (travel * np.sin(a.theta_q)) * e1
+    direction = _times(travel * np.sin(a.theta_q), e1)
     direction[2, ...] -= travel * np.cos(a.theta_q)
     flat = a.R <= 0.0
     if np.count_nonzero(flat):
@@ -154,6 +154,15 @@ def _geometry(x: np.ndarray, y: np.ndarray, z: np.ndarray, d: np.ndarray,
         flat = flat & (norm > 0.0)
         direction = np.where(flat, np.moveaxis(p_t, -1, 0) / np.where(norm > 0, norm, 1.0), direction)
     return e1, centre, q_t, direction
+
+
+def _times(s: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``s * v`` for ``s`` of shape S and ``v`` (3,) + S, with ``s`` spread to the shape of ``v``
+    first (numpy iterates a broadcast operand slowly)."""
+    out = np.empty_like(v)
+    out[...] = s
+    out *= v
+    return out
 
 
 def _components(p_t: np.ndarray, radius: ArrayLike) -> tuple[np.ndarray, np.ndarray, _Arc]:
