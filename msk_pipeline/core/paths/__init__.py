@@ -23,6 +23,7 @@ other path models read :func:`path_model_names`.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import fields, is_dataclass
 from typing import Any
 
@@ -92,12 +93,19 @@ def _options(path_model: PathModel, options: dict[str, Any]) -> Any:
     Options of the other registered models are ignored (callers pass one set of
     options whatever the model); names no registered model knows are refused.
     """
-    known = {f.name for m in PATH_MODELS.values() for f in fields(m.options)}
-    unknown = sorted(set(options) - known)
-    if unknown:
-        raise InputError(f"unknown path option(s) {', '.join(unknown)}; expected some of {', '.join(sorted(known))}")
-    own = {f.name for f in fields(path_model.options)}
+    own = _option_names(path_model.options)
+    if not own.issuperset(options):
+        known = frozenset().union(*(_option_names(m.options) for m in PATH_MODELS.values()))
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise InputError(f"unknown path option(s) {', '.join(unknown)}; "
+                             f"expected some of {', '.join(sorted(known))}")
     return path_model.options(**{k: v for k, v in options.items() if k in own})
+
+
+@functools.cache
+def _option_names(options: type) -> frozenset[str]:
+    return frozenset(f.name for f in fields(options))
 
 
 def compute_paths(model: ShoulderModel, rotation: np.ndarray, *, path_model: str = "torus", arc_points: int = 8,

@@ -77,27 +77,30 @@ def humerus_result(name: str, model: ShoulderModel, rotation: np.ndarray, *, len
         points_g = points_g.reshape(points_h.shape)
     else:
         points_g = np.empty((n_frames, n, 0, 3))
-    action_point, action_dir = lines_to_global(rotation, point_h - model.gh_h, dir_h)
+    lines = np.empty((3, n_frames, 2 * n))                         # the arms, then the directions
+    np.subtract(point_h, model.gh_h, out=lines[:, :, :n].transpose(1, 2, 0))
+    lines[:, :, n:].transpose(1, 2, 0)[...] = dir_h
+    action_point, action_dir = lines_to_global(rotation, lines)
     return PathResult(model=name, lengths=lengths, action_point=action_point, action_dir=action_dir,
                       points=points_g, tori_h=tori_h,
                       k_bulge=np.ones((n_frames, n)) if k_bulge is None else k_bulge,
                       flags=np.zeros((n_frames, n), dtype=np.int64) if flags is None else flags)
 
 
-def lines_to_global(rotation: np.ndarray, arm_h: np.ndarray, dir_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``arm_h`` and ``dir_h`` (F, n, 3, any memory layout) from the humerus frame to the global
-    frame for orientations ``rotation`` (F, 3, 3): ``v A^T`` per frame.
+def lines_to_global(rotation: np.ndarray, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The action points (about the GH centre) and directions (F, n, 3) in the global frame from
+    ``lines`` (3, F, 2n), component first, the points then the directions, in the humerus frame,
+    for the orientations ``rotation`` (F, 3, 3): ``v A^T`` per frame.
 
-    Both go through one matrix product per frame, which gives the values of one product
-    each (the BLAS computes each element alone: tests/test_paths.py checks it), except with
-    a single line, where numpy takes its vector route: then one product each, as before.
+    Both halves go through one matrix product per frame, which gives the values of one product
+    per half from contiguous (F, n, 3) arrays (the BLAS computes each element alone:
+    tests/test_paths.py checks it), except with a single line, where numpy takes its vector
+    route: there each half alone, as a contiguous array.
     """
-    n_frames, n = arm_h.shape[:2]
+    n = lines.shape[2] // 2
     rot_t = np.swapaxes(rotation, 1, 2)
+    rows = lines.transpose(1, 2, 0)
     if n < 2:
-        return np.ascontiguousarray(arm_h) @ rot_t, np.ascontiguousarray(dir_h) @ rot_t
-    lines = np.empty((n_frames, 2 * n, 3))
-    lines[:, :n] = arm_h
-    lines[:, n:] = dir_h
-    both = lines @ rot_t
+        return np.ascontiguousarray(rows[:, :n]) @ rot_t, np.ascontiguousarray(rows[:, n:]) @ rot_t
+    both = rows @ rot_t
     return both[:, :n], both[:, n:]

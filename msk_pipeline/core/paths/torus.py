@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from msk_pipeline.core.bulging import any_inside_bone, bone_correction, bulged_centres, part_midpoints
 from msk_pipeline.core.flags import PathFlag
-from msk_pipeline.core.model import ShoulderModel
+from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.core.paths.base import PathResult, humerus_result, lines_to_global
 from msk_pipeline.core.wrap.torus import WrapSide, _Arc, _arc, _geometry, wrap_lengths, wrap_side
 from msk_pipeline.errors import InputError
@@ -98,13 +98,13 @@ def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth"
     """
     if rule == "rest":
         return np.broadcast_to(model.torus_radius, origin_h.shape[:2])
-    return _rule_radius(model, origin_h[..., 2] - model.torus_h[:, 2], model.origin_rest_h, rule)
+    tz = model.torus_h[:, 2]
+    return _rule_radius(model, origin_h[..., 2] - tz, model.origin_rest_h[:, 2] - tz, rule)
 
 
-def _rule_radius(model: ShoulderModel, height: np.ndarray, rest_origin_h: np.ndarray, rule: str) -> np.ndarray:
+def _rule_radius(model: ShoulderModel, height: np.ndarray, rest_h: np.ndarray, rule: str) -> np.ndarray:
     """:func:`pose_radius` from the heights (F, n) over the torus plane (or their absolute values:
-    the rules depend on ``|h|`` alone) and ``model.origin_rest_h``."""
-    rest_h = rest_origin_h[:, 2] - model.torus_h[:, 2]
+    the rules depend on ``|h|`` alone) and those at rest (n,)."""
     rest_dz = np.abs(rest_h)
     positive = rest_dz > 0
     if np.count_nonzero(positive) == positive.size:
@@ -149,14 +149,12 @@ class TorusPaths:
         # Component first ((3, F, n) or (F, n) per component), all operands of one numpy call of one
         # shape where it matters: the arrays are small, so the cost is the number of numpy calls, and a
         # broadcast or strided operand costs several.  The values are those of the vector (F, n, 3) form.
-        o = _origins_h(model, rotation)                            # (3, F, n)
+        o_all = _origins_h(model, np.concatenate([A_REST[None], rotation]))   # (3, F + 1, n): rest, then frames
+        o = o_all[:, 1:]
         n_frames, n = o.shape[1:]
         flags = np.zeros((n_frames, n), dtype=np.int64)
         t = model.torus_h.T[:, None, :]                           # (3, 1, n)
-        rest_h = model.origin_rest_h
-        o_rel = np.empty((3, n_frames + 1, n))                     # origins about the centres: rest, then frames
-        o_rel[:, 0] = (rest_h - model.torus_h).T
-        np.subtract(o, t, out=o_rel[:, 1:])
+        o_rel = o_all - t                                          # origins about the torus centres
         # |height| over the torus plane (all the radius rules and the lengths need), and the radius
         # (F + 1, n): the model's at rest (L_orig of Step III), the rule's at every frame
         lines = np.empty((2, 2, n_frames + 1, n))                  # (d, |py|) x (origin, insertion side)
@@ -166,7 +164,7 @@ class TorusPaths:
         if options.torus_radius == "rest":
             radius_all[0, 1:] = model.torus_radius
         else:
-            radius_all[0, 1:] = _rule_radius(model, height[1:], rest_h, options.torus_radius)
+            radius_all[0, 1:] = _rule_radius(model, height[1:], o_rel[2, 0], options.torus_radius)
         radius_all[1] = radius_all[0]                             # both sides
         radius = radius_all[0, 1:]
         if options.bulging:
@@ -217,10 +215,12 @@ class TorusPaths:
             flags |= both[0] | both[1]
         a_o = _Arc._make([v[0] for v in a])
         _, _, q_t, direction = _geometry(rel[0, 0], rel[1, 0], rel[2, 0], d[0], a_o)
-        q_t += c                                                   # the action point, humerus frame
+        lines_cf = np.empty((3, n_frames, 2 * n))                  # the action points, then the directions
+        np.add(q_t, c, out=lines_cf[:, :, :n])                     # humerus frame
         for i in range(3):
-            q_t[i] -= model.gh_h[i]                                # about the GH centre
-        action_point, action_dir = lines_to_global(rotation, q_t.transpose(1, 2, 0), direction.transpose(1, 2, 0))
+            lines_cf[i, :, :n] -= model.gh_h[i]                    # about the GH centre
+        lines_cf[:, :, n:] = direction
+        action_point, action_dir = lines_to_global(rotation, lines_cf)
         return PathResult(model=self.name, lengths=lengths, action_point=action_point, action_dir=action_dir,
                           points=np.empty((n_frames, n, 0, 3)), tori_h=tori_h, k_bulge=k_bulge, flags=flags)
 
