@@ -131,3 +131,64 @@ def test_current_radius_keeps_attachments_outside_their_sphere(thesis_model):
         assert not (r.flags & PathFlag.INSIDE_SPHERE).any()
         rest = compute_paths(thesis_model, k.rotation, torus_radius="rest")
         assert (rest.flags & PathFlag.INSIDE_SPHERE).any()       # the rest radius does dive inside
+
+
+# The speed of the torus paths rests on three reorganisations that must not change a bit: one
+# matrix product for all frames' origins, one product per frame for both halves of the lines of
+# action, and the lengths of bulging from |height| (the mirror image in the torus plane).
+
+def _rotations(n_frames, seed):
+    from scipy.spatial.transform import Rotation
+    return Rotation.random(n_frames, random_state=seed).as_matrix()
+
+
+@pytest.mark.parametrize("n", [1, 2, 12, 41])
+def test_origins_from_one_product_equal_the_per_frame_products(thesis_model, n):
+    from msk_pipeline.core.paths.torus import _origins_h
+    rng = np.random.default_rng(n)
+    model = thesis_model.replace(origin_g=rng.normal(scale=0.1, size=(n, 3)))
+    for n_frames, seed in ((1, 1), (91, 2), (250, 3)):
+        rot = _rotations(n_frames, seed)
+        expected = model.to_humerus(model.origin_g, rot)
+        assert np.array_equal(_origins_h(model, rot), np.moveaxis(expected, -1, 0))
+
+
+@pytest.mark.parametrize("n", [1, 2, 12, 41])
+def test_both_halves_of_the_lines_of_action_in_one_product_equal_one_product_each(n):
+    from msk_pipeline.core.paths.base import lines_to_global
+    rng = np.random.default_rng(10 + n)
+    for n_frames, seed in ((1, 4), (91, 5), (250, 6)):
+        rot = _rotations(n_frames, seed)
+        arms, dirs = rng.normal(scale=0.05, size=(2, n_frames, n, 3))
+        lines = np.concatenate([arms, dirs], axis=1).transpose(2, 0, 1).copy()
+        got_arms, got_dirs = lines_to_global(rot, lines)
+        rot_t = np.swapaxes(rot, 1, 2)
+        assert np.array_equal(got_arms, arms @ rot_t)
+        assert np.array_equal(got_dirs, dirs @ rot_t)
+
+
+def test_wrap_lengths_of_the_mirror_image_are_the_same_bits():
+    from msk_pipeline.core.wrap.torus import _arc
+    rng = np.random.default_rng(7)
+    d = np.abs(rng.normal(scale=0.05, size=20000))
+    py = rng.normal(scale=0.05, size=20000)
+    R = rng.uniform(0.0, 0.06, 20000)
+    py[:100] = 0.0
+    py[100:200] = -0.0
+    d[200:300] = R[200:300]                       # on the circle's plane trace
+    d[300:400] = 0.0                              # on the axis
+    a, m = _arc(d, py, R), _arc(d, np.abs(py), R)
+    assert np.count_nonzero(a.inside) > 1000      # the degenerate branch is exercised
+    assert np.array_equal(a.straight, m.straight)
+    assert np.array_equal(a.arc, m.arc)
+    assert np.array_equal(a.inside, m.inside) and np.array_equal(a.on_axis, m.on_axis)
+
+
+@pytest.mark.parametrize("bulging", [True, False])
+def test_torus_lines_of_action_are_the_same_with_and_without_polylines(thesis_model, bulging):
+    rot = movement_kinematics("flexion", stop_deg=150, step_deg=1).rotation
+    with_points = compute_paths(thesis_model, rot, bulging=bulging)
+    without = compute_paths(thesis_model, rot, bulging=bulging, with_points=False)
+    for field in ("lengths", "action_point", "action_dir", "tori_h", "k_bulge", "flags"):
+        assert np.array_equal(getattr(with_points, field), getattr(without, field)), field
+    assert without.points.shape == (len(rot), thesis_model.n_lines, 0, 3)

@@ -9,6 +9,7 @@ the origin.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -131,6 +132,10 @@ def _origins_h(model: ShoulderModel, rotation: np.ndarray) -> np.ndarray:
     return o
 
 
+#: Line-frames per block of :meth:`TorusPaths.compute` (larger problems run in blocks of frames).
+BLOCK_LINE_FRAMES = 16384
+
+
 @dataclass(frozen=True)
 class TorusOptions:
     bulging: bool = True
@@ -146,54 +151,45 @@ class TorusPaths:
 
     def compute(self, model: ShoulderModel, rotation: np.ndarray, *, with_points: bool, arc_points: int,
                 options: TorusOptions) -> PathResult:
-        # Component first ((3, F, n) or (F, n) per component), all operands of one numpy call of one
-        # shape where it matters: the arrays are small, so the cost is the number of numpy calls, and a
-        # broadcast or strided operand costs several.  The values are those of the vector (F, n, 3) form.
-        o_all = _origins_h(model, np.concatenate([A_REST[None], rotation]))   # (3, F + 1, n): rest, then frames
-        o = o_all[:, 1:]
+        # Each frame is computed alone (element by element, one matrix product row per frame), so a
+        # long movement of many lines runs in blocks of frames that stay in the cache.  The one step
+        # that couples frames, the bone-ellipse correction (its products span the frames it moves),
+        # runs on all frames at once, so the values do not depend on the blocks.
+        step = max(1, BLOCK_LINE_FRAMES // max(model.n_lines, 1))
+        blocks = [rotation] if len(rotation) <= step else [rotation[i:i + step] for i in range(0, len(rotation), step)]
+        stages = [_bulged(model, r, options) for r in blocks]
+        c = stages[0].c if len(stages) == 1 else np.concatenate([st.c for st in stages], axis=1)
+        moved = None
+        if options.bulging and options.bone_correction_on and any_inside_bone(c[0], c[1], model.bone_ellipse):
+            centres, moved = bone_correction(np.ascontiguousarray(c.transpose(1, 2, 0)), model.part_index,
+                                             part_midpoints(model.torus_h, model.part_index, len(model.part_ids)),
+                                             model.bone_ellipse)
+            c = np.ascontiguousarray(centres.transpose(2, 0, 1))
+        parts, start = [], 0
+        for r, st in zip(blocks, stages, strict=True):
+            stop = start + len(r)
+            parts.append(self._lines(model, r, st, c[:, start:stop], None if moved is None else moved[start:stop],
+                                     with_points=with_points, arc_points=arc_points))
+            start = stop
+        if len(parts) == 1:
+            return parts[0]
+        return PathResult(model=self.name, **{f.name: np.concatenate([getattr(r, f.name) for r in parts])
+                                              for f in fields(PathResult) if f.name != "model"})
+
+    def _lines(self, model: ShoulderModel, rotation: np.ndarray, st: _Bulged, c: np.ndarray,
+               moved: np.ndarray | None, *, with_points: bool, arc_points: int) -> PathResult:
+        """The paths of one block of frames from its torus centres ``c`` (3, F, n) and the lines
+        that the bone-ellipse correction ``moved`` (F, n) (None: none)."""
+        o = st.o_all[:, 1:]
         n_frames, n = o.shape[1:]
         flags = np.zeros((n_frames, n), dtype=np.int64)
-        t = model.torus_h.T[:, None, :]                           # (3, 1, n)
-        o_rel = o_all - t                                          # origins about the torus centres
-        # |height| over the torus plane (all the radius rules and the lengths need), and the radius
-        # (F + 1, n): the model's at rest (L_orig of Step III), the rule's at every frame
-        lines = np.empty((2, 2, n_frames + 1, n))                  # (d, |py|) x (origin, insertion side)
-        height = np.abs(o_rel[2], out=lines[1, 0])
-        radius_all = np.empty((2, n_frames + 1, n))
-        radius_all[0, 0] = model.torus_radius
-        if options.torus_radius == "rest":
-            radius_all[0, 1:] = model.torus_radius
-        else:
-            radius_all[0, 1:] = _rule_radius(model, height[1:], o_rel[2, 0], options.torus_radius)
-        radius_all[1] = radius_all[0]                             # both sides
-        radius = radius_all[0, 1:]
-        if options.bulging:
-            # K = L_orig / L (Eq. 7.13).  The lengths depend on |py| alone (P's mirror image in the
-            # torus plane has the same path), which spares the sign of Eq. 7.7
-            i_rel = np.ascontiguousarray((model.insertion_h - model.torus_h).T)
-            np.hypot(o_rel[0], o_rel[1], out=lines[0, 0])
-            lines[0, 1] = np.hypot(i_rel[0], i_rel[1])             # the same at every frame
-            lines[1, 1] = np.abs(i_rel[2])
-            a = _arc(lines[0], lines[1], radius_all)
-            arc = a.arc
-            l_all = (a.straight[0] + a.straight[1]) + (arc[0] + arc[1])
-            k_bulge = l_all[0] / l_all[1:]
-            n_parts = len(model.part_ids)
-            mids = part_midpoints(model.torus_h, model.part_index, n_parts)
-            c = bulged_centres(model.torus_h, model.part_index, k_bulge, n_parts, mids, component_first=True)
-            if options.bone_correction_on and any_inside_bone(c[0], c[1], model.bone_ellipse):
-                centres, moved = bone_correction(np.ascontiguousarray(c.transpose(1, 2, 0)), model.part_index,
-                                                 mids, model.bone_ellipse)
-                c = np.ascontiguousarray(centres.transpose(2, 0, 1))
-                flags |= moved * PathFlag.BONE_SHIFT
-        else:
-            k_bulge = np.ones((n_frames, n))
-            c = np.broadcast_to(t, o.shape)
+        if moved is not None:
+            flags |= moved * PathFlag.BONE_SHIFT
         tori_h = np.ascontiguousarray(c.transpose(1, 2, 0))       # (F, n, 3)
         if with_points:
             origin_h = np.ascontiguousarray(o.transpose(1, 2, 0))
             insertion_h = np.broadcast_to(model.insertion_h, origin_h.shape)
-            side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, tori_h, radius)
+            side_o, side_i, lengths = _torus_sides(origin_h, insertion_h, tori_h, st.radius_all[0, 1:])
             flags |= side_o.flags | side_i.flags
             arc_o = side_o.arc_points(arc_points) + tori_h[:, :, None, :]
             arc_i = side_i.arc_points(arc_points)[:, :, ::-1] + tori_h[:, :, None, :]
@@ -201,13 +197,13 @@ class TorusPaths:
                                        insertion_h[:, :, None]], axis=2)
             return humerus_result(self.name, model, rotation, lengths=lengths,
                                   point_h=side_o.tangent_point + tori_h, dir_h=side_o.direction,
-                                  points_h=points_h, tori_h=tori_h, k_bulge=k_bulge, flags=flags)
+                                  points_h=points_h, tori_h=tori_h, k_bulge=st.k_bulge, flags=flags)
         # both sides in one call; the insertion side gives only its length and flags
         rel = np.empty((3, 2, n_frames, n))                        # (x, y, z) x (origin, insertion side)
         np.subtract(o, c, out=rel[:, 0])
         np.subtract(model.insertion_h.T[:, None, :], c, out=rel[:, 1])
         d = np.hypot(rel[0], rel[1])
-        a = _arc(d, rel[2], np.ascontiguousarray(radius_all[:, 1:]))
+        a = _arc(d, rel[2], np.ascontiguousarray(st.radius_all[:, 1:]))
         arc = a.arc
         lengths = (a.straight[0] + a.straight[1]) + (arc[0] + arc[1])
         if np.count_nonzero(a.inside) or np.count_nonzero(a.on_axis):
@@ -222,7 +218,54 @@ class TorusPaths:
         lines_cf[:, :, n:] = direction
         action_point, action_dir = lines_to_global(rotation, lines_cf)
         return PathResult(model=self.name, lengths=lengths, action_point=action_point, action_dir=action_dir,
-                          points=np.empty((n_frames, n, 0, 3)), tori_h=tori_h, k_bulge=k_bulge, flags=flags)
+                          points=np.empty((n_frames, n, 0, 3)), tori_h=tori_h, k_bulge=st.k_bulge, flags=flags)
+
+
+class _Bulged(NamedTuple):
+    """One block of frames up to its torus centres (before the bone-ellipse correction)."""
+
+    o_all: np.ndarray       # (3, F + 1, n) origins in the humerus frame, the rest pose first
+    radius_all: np.ndarray  # (2, F + 1, n) torus radius (twice: both sides), the model's at rest first
+    k_bulge: np.ndarray     # (F, n) K of Eq. 7.13
+    c: np.ndarray           # (3, F, n) torus centres after bulging, humerus frame
+
+
+def _bulged(model: ShoulderModel, rotation: np.ndarray, options: TorusOptions) -> _Bulged:
+    """Origins, radii and bulged torus centres of the frames ``rotation``.
+
+    Component first ((3, F, n) or (F, n) per component), all operands of one numpy call of one
+    shape where it matters: the arrays are small, so the cost is the number of numpy calls, and a
+    broadcast or strided operand costs several.  The values are those of the vector (F, n, 3) form.
+    """
+    o_all = _origins_h(model, np.concatenate([A_REST[None], rotation]))   # (3, F + 1, n): rest, then frames
+    n_frames, n = len(rotation), o_all.shape[2]
+    t = model.torus_h.T[:, None, :]                               # (3, 1, n)
+    o_rel = o_all - t                                              # origins about the torus centres
+    # |height| over the torus plane (all the radius rules and the lengths need), and the radius
+    # (F + 1, n): the model's at rest (L_orig of Step III), the rule's at every frame
+    lines = np.empty((2, 2, n_frames + 1, n))                      # (d, |py|) x (origin, insertion side)
+    height = np.abs(o_rel[2], out=lines[1, 0])
+    radius_all = np.empty((2, n_frames + 1, n))
+    radius_all[0, 0] = model.torus_radius
+    if options.torus_radius == "rest":
+        radius_all[0, 1:] = model.torus_radius
+    else:
+        radius_all[0, 1:] = _rule_radius(model, height[1:], o_rel[2, 0], options.torus_radius)
+    radius_all[1] = radius_all[0]                                 # both sides
+    if not options.bulging:
+        return _Bulged(o_all, radius_all, np.ones((n_frames, n)), np.broadcast_to(t, (3, n_frames, n)))
+    # K = L_orig / L (Eq. 7.13).  The lengths depend on |py| alone (P's mirror image in the
+    # torus plane has the same path), which spares the sign of Eq. 7.7
+    i_rel = np.ascontiguousarray((model.insertion_h - model.torus_h).T)
+    np.hypot(o_rel[0], o_rel[1], out=lines[0, 0])
+    lines[0, 1] = np.hypot(i_rel[0], i_rel[1])                     # the same at every frame
+    lines[1, 1] = np.abs(i_rel[2])
+    a = _arc(lines[0], lines[1], radius_all)
+    arc = a.arc
+    l_all = (a.straight[0] + a.straight[1]) + (arc[0] + arc[1])
+    k_bulge = l_all[0] / l_all[1:]
+    c = bulged_centres(model.torus_h, model.part_index, k_bulge, len(model.part_ids), component_first=True)
+    return _Bulged(o_all, radius_all, k_bulge, c)
 
 
 def torus_rest_lengths(model: ShoulderModel) -> np.ndarray:
