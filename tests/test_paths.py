@@ -133,24 +133,13 @@ def test_current_radius_keeps_attachments_outside_their_sphere(thesis_model):
         assert (rest.flags & PathFlag.INSIDE_SPHERE).any()       # the rest radius does dive inside
 
 
-# The speed of the torus paths rests on three reorganisations that must not change a bit: one
-# matrix product for all frames' origins, one product per frame for both halves of the lines of
-# action, and the lengths of bulging from |height| (the mirror image in the torus plane).
+# The speed of the torus paths rests on reorganisations that must not change a bit: one product
+# per frame for both halves of the lines of action, the lengths of bulging from |height| (the mirror
+# image in the torus plane), and the component-first arithmetic of the paths without polylines.
 
 def _rotations(n_frames, seed):
     from scipy.spatial.transform import Rotation
     return Rotation.random(n_frames, random_state=seed).as_matrix()
-
-
-@pytest.mark.parametrize("n", [1, 2, 12, 41])
-def test_origins_from_one_product_equal_the_per_frame_products(thesis_model, n):
-    from msk_pipeline.core.paths.torus import _origins_h
-    rng = np.random.default_rng(n)
-    model = thesis_model.replace(origin_g=rng.normal(scale=0.1, size=(n, 3)))
-    for n_frames, seed in ((1, 1), (91, 2), (250, 3)):
-        rot = _rotations(n_frames, seed)
-        expected = model.to_humerus(model.origin_g, rot)
-        assert np.array_equal(_origins_h(model, rot), np.moveaxis(expected, -1, 0))
 
 
 @pytest.mark.parametrize("n", [1, 2, 12, 41])

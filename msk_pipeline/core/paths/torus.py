@@ -117,21 +117,6 @@ def _rule_radius(model: ShoulderModel, height: np.ndarray, rest_h: np.ndarray, r
     return radius
 
 
-def _origins_h(model: ShoulderModel, rotation: np.ndarray) -> np.ndarray:
-    """The origins in the humerus frame, component first (3, F, n): the values of
-    ``model.to_humerus(model.origin_g, rotation)`` from one matrix product for all frames
-    (the BLAS computes each element alone; with a single line numpy takes its vector route,
-    so there the per-frame product is kept)."""
-    n_frames, n = len(rotation), len(model.origin_g)
-    if n < 2:
-        return np.ascontiguousarray(model.to_humerus(model.origin_g, rotation).transpose(2, 0, 1))
-    rows = np.ascontiguousarray(rotation.transpose(2, 0, 1)).reshape(3 * n_frames, 3)   # A[f, :, i]
-    o = (rows @ model.origin_g.T).reshape(3, n_frames, n)
-    for i in range(3):
-        o[i] += model.gh_h[i]
-    return o
-
-
 #: Line-frames per block of :meth:`TorusPaths.compute` (larger problems run in blocks of frames).
 BLOCK_LINE_FRAMES = 16384
 
@@ -237,7 +222,10 @@ def _bulged(model: ShoulderModel, rotation: np.ndarray, options: TorusOptions) -
     shape where it matters: the arrays are small, so the cost is the number of numpy calls, and a
     broadcast or strided operand costs several.  The values are those of the vector (F, n, 3) form.
     """
-    o_all = _origins_h(model, np.concatenate([A_REST[None], rotation]))   # (3, F + 1, n): rest, then frames
+    # (3, F + 1, n): rest, then frames (one product per frame, as model.origin_rest_h and to_humerus:
+    # one product for all frames would round differently where the BLAS takes another kernel)
+    o_all = np.ascontiguousarray(model.to_humerus(model.origin_g, np.concatenate([A_REST[None], rotation]))
+                                 .transpose(2, 0, 1))
     n_frames, n = len(rotation), o_all.shape[2]
     t = model.torus_h.T[:, None, :]                               # (3, 1, n)
     o_rel = o_all - t                                              # origins about the torus centres
