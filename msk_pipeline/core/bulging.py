@@ -27,11 +27,9 @@ def part_midpoints(torus_h: np.ndarray, part_index: np.ndarray, n_parts: int) ->
 
 
 def bulged_centres(torus_h: np.ndarray, part_index: np.ndarray, k: np.ndarray,
-                   n_parts: int, midpoints: np.ndarray | None = None, *,
-                   component_first: bool = False) -> np.ndarray:
+                   n_parts: int, *, component_first: bool = False) -> np.ndarray:
     """Torus centres after bulging (Eqs. 7.15-7.17), (F, n, 3); Z is unchanged.
 
-    ``midpoints``: :func:`part_midpoints` if the caller has them;
     ``component_first``: the centres as (3, F, n) (the same values).
 
     >>> import numpy as np
@@ -39,9 +37,7 @@ def bulged_centres(torus_h: np.ndarray, part_index: np.ndarray, k: np.ndarray,
     >>> bulged_centres(t, np.array([0, 0]), np.array([[1.5, 1.5]]), 1)[0].tolist()
     [[1.5, 0.0, 5.0], [-1.5, 0.0, 5.0]]
     """
-    if midpoints is None:
-        midpoints = part_midpoints(torus_h, part_index, n_parts)
-    v = torus_h - midpoints[part_index]   # (n, 3)
+    v = torus_h - part_midpoints(torus_h, part_index, n_parts)[part_index]   # (n, 3)
     v[:, 2] = 0.0
     # component first: the per-line constants broadcast along the frames only (a trailing axis
     # of 3 would make numpy iterate in threes)

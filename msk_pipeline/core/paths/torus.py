@@ -222,10 +222,11 @@ def _bulged(model: ShoulderModel, rotation: np.ndarray, options: TorusOptions) -
     shape where it matters: the arrays are small, so the cost is the number of numpy calls, and a
     broadcast or strided operand costs several.  The values are those of the vector (F, n, 3) form.
     """
-    # (3, F + 1, n): rest, then frames (one product per frame, as model.origin_rest_h and to_humerus:
-    # one product for all frames would round differently where the BLAS takes another kernel)
-    o_all = np.ascontiguousarray(model.to_humerus(model.origin_g, np.concatenate([A_REST[None], rotation]))
-                                 .transpose(2, 0, 1))
+    # (3, F + 1, n): rest, then frames, p_h = A^T p_g + gh_h as model.origin_rest_h and to_humerus (one
+    # product per frame: one product for all frames rounds differently where the BLAS takes another kernel)
+    o_all = np.ascontiguousarray((model.origin_g @ np.concatenate([A_REST[None], rotation])).transpose(2, 0, 1))
+    for i in range(3):
+        o_all[i] += model.gh_h[i]
     n_frames, n = len(rotation), o_all.shape[2]
     t = model.torus_h.T[:, None, :]                               # (3, 1, n)
     o_rel = o_all - t                                              # origins about the torus centres
