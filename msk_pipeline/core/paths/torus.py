@@ -249,7 +249,7 @@ def _bulged(model: ShoulderModel, rotation: np.ndarray, options: TorusOptions) -
     np.hypot(o_rel[0], o_rel[1], out=lines[0, 0])
     lines[0, 1] = np.hypot(i_rel[0], i_rel[1])                     # the same at every frame
     lines[1, 1] = np.abs(i_rel[2])
-    a = _arc(lines[0], lines[1], radius_all)
+    a = _arc(lines[0], lines[1], radius_all, axis=False)
     arc = a.arc
     l_all = (a.straight[0] + a.straight[1]) + (arc[0] + arc[1])
     k_bulge = l_all[0] / l_all[1:]

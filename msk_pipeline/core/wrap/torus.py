@@ -79,16 +79,17 @@ class _Arc(NamedTuple):
         return _flags(self.inside, self.on_axis)
 
 
-def _arc(d: np.ndarray, py: np.ndarray, R: np.ndarray) -> _Arc:
+def _arc(d: np.ndarray, py: np.ndarray, R: np.ndarray, *, axis: bool = True) -> _Arc:
     """Steps I-IV from the distance ``d`` of P from the torus axis, its height ``py`` and ``R``.
 
     The three have one shape (the callers stack both sides of many lines into
     contiguous arrays: on these small arrays the cost is the number of numpy calls,
     and a broadcast or strided operand costs several of them).  The lengths
     (``straight``, ``arc``) are those of P's mirror image in the torus plane, so a
-    caller that needs only them may pass ``|py|``.
+    caller that needs only them may pass ``|py|``, and ``axis=False`` (``on_axis``
+    is then all False: neither the lengths nor ``inside`` depend on it).
     """
-    on_axis = d <= 1e-12 * np.maximum(R, 1e-300)
+    on_axis = d <= 1e-12 * np.maximum(R, 1e-300) if axis else np.zeros(np.shape(d), dtype=bool)
     # Step II: circle coordinates, centre O_s at the origin, C at (R, 0)
     px = R - d
     r2 = px * px + py * py
@@ -111,7 +112,7 @@ def _arc(d: np.ndarray, py: np.ndarray, R: np.ndarray) -> _Arc:
         # C, centred on the same ray, that passes through P: radius R' = (d^2 + z^2) / (2 d) < R,
         # so the band lies on it from P to C (no straight part).  Continuous with the regular
         # case at |P_c| = R; flagged (docs/interpretation.md).
-        safe_d = np.where(on_axis, 1.0, d)
+        safe_d = np.where(d <= 1e-12 * np.maximum(R, 1e-300), 1.0, d)     # on the axis: 1
         R = np.where(inside, (d * d + py * py) / (2.0 * safe_d), R)
         px_in = R - d                      # circle coordinates of P about the shrunk centre
         qx = np.where(inside, px_in, qx)
