@@ -22,29 +22,44 @@ def part_midpoints(torus_h: np.ndarray, part_index: np.ndarray, n_parts: int) ->
     """Midpoint ``M_b`` (Eq. 7.14) of each part's original torus centres, shape (P, 3)."""
     sums = np.zeros((n_parts, 3))
     np.add.at(sums, part_index, torus_h)
-    counts = np.bincount(part_index, minlength=n_parts)[:, None]
-    return sums / np.maximum(counts, 1)
+    counts = np.bincount(part_index, minlength=n_parts)
+    return sums / np.repeat(np.maximum(counts, 1), 3).reshape(n_parts, 3).astype(float)
 
 
 def bulged_centres(torus_h: np.ndarray, part_index: np.ndarray, k: np.ndarray,
-                   n_parts: int) -> np.ndarray:
+                   n_parts: int, *, component_first: bool = False) -> np.ndarray:
     """Torus centres after bulging (Eqs. 7.15-7.17), (F, n, 3); Z is unchanged.
+
+    ``component_first``: the centres as (3, F, n) (the same values).
 
     >>> import numpy as np
     >>> t = np.array([[1.0, 0.0, 5.0], [-1.0, 0.0, 5.0]])
     >>> bulged_centres(t, np.array([0, 0]), np.array([[1.5, 1.5]]), 1)[0].tolist()
     [[1.5, 0.0, 5.0], [-1.5, 0.0, 5.0]]
     """
-    mid = part_midpoints(torus_h, part_index, n_parts)[part_index]   # (n, 3)
-    v = torus_h - mid
+    v = torus_h - part_midpoints(torus_h, part_index, n_parts)[part_index]   # (n, 3)
     v[:, 2] = 0.0
-    return torus_h[None] + v[None] * (k[..., None] - 1.0)
+    # component first: the per-line constants broadcast along the frames only (a trailing axis
+    # of 3 would make numpy iterate in threes)
+    centres = v.T[:, None, :] * (k - 1.0)
+    centres += torus_h.T[:, None, :]
+    return centres if component_first else np.moveaxis(centres, 0, -1)
+
+
+def _level(x: np.ndarray, y: np.ndarray, ellipse: BoneEllipse) -> np.ndarray:
+    dx = (x - ellipse.center[0]) / ellipse.a
+    dy = (y - ellipse.center[1]) / ellipse.b
+    return dx * dx + dy * dy - 1.0
 
 
 def _inside(xy: np.ndarray, ellipse: BoneEllipse) -> np.ndarray:
-    dx = (xy[..., 0] - ellipse.center[0]) / ellipse.a
-    dy = (xy[..., 1] - ellipse.center[1]) / ellipse.b
-    return dx * dx + dy * dy - 1.0
+    return _level(xy[..., 0], xy[..., 1], ellipse)
+
+
+def any_inside_bone(x: np.ndarray, y: np.ndarray, ellipse: BoneEllipse) -> bool:
+    """Whether any centre ``(x, y)`` (humerus frame) lies inside the bone ellipse (Eq. 7.20),
+    i.e. whether :func:`bone_correction` moves anything."""
+    return bool(np.count_nonzero(_level(x, y, ellipse) < -1e-12))
 
 
 def bone_correction(centres: np.ndarray, part_index: np.ndarray, midpoints: np.ndarray,
@@ -55,8 +70,11 @@ def bone_correction(centres: np.ndarray, part_index: np.ndarray, midpoints: np.n
     corrected centres and a (F, n) bool mask of the lines whose group moved.
     The ellipse test is Eq. 7.20, the farthest inside centre Eq. 7.21, the
     shift along ``u = M_b - C_b`` to the intersection closer to ``M_b``
-    Eqs. 7.22-7.24; passes repeat until no centre is inside (Step 7).
+    Eqs. 7.22-7.24; passes repeat until no centre is inside (Step 7).  When no
+    centre is inside, ``centres`` itself is returned.
     """
+    if not any_inside_bone(centres[..., 0], centres[..., 1], ellipse):
+        return centres, np.zeros(centres.shape[:2], dtype=bool)
     out = centres.copy()
     moved = np.zeros(centres.shape[:2], dtype=bool)
     c = np.asarray(ellipse.center, dtype=float)
