@@ -9,11 +9,12 @@ from scipy.special import ellipeinc
 
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.kinematics import movement_kinematics
-from msk_pipeline.core.moment_arms import geometric_moment_arm, perturbation_moment_arm
+from msk_pipeline.core.moment_arms import geometric_moment_arm
 from msk_pipeline.core.obstacle_set import Obstacles, default_obstacles
 from msk_pipeline.core.paths.obstacle_set import obstacle_set_paths
 from msk_pipeline.core.wrap import ellipsoid as ell_mod
 from msk_pipeline.core.wrap.ellipsoid import wrap_ellipsoid
+from tests.test_obstacle_set import check_virtual_work
 
 
 def ellipse_arc(t1, t2, a, b):
@@ -191,20 +192,6 @@ def test_benchmark_movement_length_and_derivative_continuous(thesis_model):
 
 
 def test_benchmark_movement_virtual_work_every_frame(thesis_model):
-    model = thesis_model
-    kin = movement_kinematics("abduction", step_deg=1.0)
-    obs = bench_ellipsoid(model)
-
-    def lengths(rot):
-        return obstacle_set_paths(model, rot, obstacles=obs).lengths
-
-    step = 1e-2
-    fd = perturbation_moment_arm(lengths, kin, step_deg=step)
-    r = obstacle_set_paths(model, kin.rotation, obstacles=obs)
-    geo = geometric_moment_arm(r.arms, kin.axis)
-    up = obstacle_set_paths(model, kin.at_angles(kin.angles_deg + step), obstacles=obs).flags
-    down = obstacle_set_paths(model, kin.at_angles(kin.angles_deg - step), obstacles=obs).flags
-    smooth = ((up & PathFlag.LIFT_OFF) == (down & PathFlag.LIFT_OFF)) & ~((up | down) & PathFlag.AMBIGUOUS).astype(bool)
-    assert smooth.mean() > 0.8
     # to the discretisation (the polar-plane multiplier, docstring of wrap_ellipsoid)
-    assert np.max(np.abs(fd - geo)[smooth]) < 2e-5
+    check_virtual_work(thesis_model, movement_kinematics("abduction", step_deg=1.0), bench_ellipsoid(thesis_model),
+                       1e-2, tol=2e-5)
