@@ -14,7 +14,7 @@ The library in three calls (:mod:`msk_pipeline.api`, imported on first use)::
     result = msk.simulate(run, msk.build_model(run))
 """
 
-__version__ = "0.2.0"
+__version__ = "0.2.1"
 
 __all__ = ["__version__", "build_model", "load_run", "simulate"]
 
