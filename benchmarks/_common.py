@@ -1,13 +1,45 @@
-"""Helpers for the benchmark scripts: medians of repeated runs, BENCH lines."""
+"""Helpers for the benchmark scripts: medians of repeated runs, BENCH lines, the temporary
+folder mirroring the repository (configs/ beside data/raw/) that the whole-run benchmarks use."""
 
 from __future__ import annotations
 
+import shutil
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 from msk_pipeline.core.optimisation import warm_up
 
-__all__ = ["backends", "bench", "cpu_time", "median_time", "warm_up"]
+__all__ = ["ROOT", "SHARED", "backends", "bench", "child_env", "copy_configs", "cpu_time", "make_subject",
+           "median_time", "warm_up"]
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared"
+
+
+def child_env() -> dict[str, str]:
+    """Environment of a child process: this checkout's package first, the interpreter's bin on PATH."""
+    return {"PYTHONPATH": str(ROOT), "PATH": str(Path(sys.executable).parent)}
+
+
+def make_subject(base: Path) -> Path:
+    """The bundled synthetic subject generated into ``base``/data/raw/synthetic_shoulder (returned)."""
+    raw = base / "data" / "raw" / "synthetic_shoulder"
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "make_synthetic_subject.py"), "--out", str(raw)],
+                   check=True, stdout=subprocess.DEVNULL)
+    return raw
+
+
+def copy_configs(dst: Path) -> Path:
+    """The repository's configs/ copied to ``dst`` (returned), the subjects' mesh paths into ../shared
+    made absolute so that the copy reads them from anywhere."""
+    shutil.copytree(ROOT / "configs", dst)
+    for subject in (dst / "subjects").glob("*.yaml"):
+        text = subject.read_text(encoding="utf-8")
+        subject.write_text(text.replace("../../../shared/", f"{SHARED}/"), encoding="utf-8")
+    return dst
 
 
 def median_time(fn, *, repeat: int = 20, warmup: int = 2) -> float:

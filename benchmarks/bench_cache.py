@@ -16,9 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench
-
-ROOT = Path(__file__).resolve().parents[1]
+from _common import bench, copy_configs, make_subject
 
 
 def _msk(*args: str) -> None:
@@ -28,14 +26,8 @@ def _msk(*args: str) -> None:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
-        raw = base / "data" / "raw" / "synthetic_shoulder"
-        subprocess.run([sys.executable, str(ROOT / "scripts" / "make_synthetic_subject.py"), "--out", str(raw)],
-                       check=True, stdout=subprocess.DEVNULL)
-        (base / "configs" / "subjects").mkdir(parents=True)
-        subject = (ROOT / "configs" / "subjects" / "synthetic_shoulder.yaml").read_text()
-        (base / "configs" / "subjects" / "synthetic_shoulder.yaml").write_text(subject)
-        for name in ("abduction", "flexion"):
-            (base / "configs" / f"{name}.yaml").write_text((ROOT / "configs" / f"{name}.yaml").read_text())
+        make_subject(base)
+        copy_configs(base / "configs")
         _msk("run", str(base / "configs" / "abduction.yaml"))
         t0 = time.perf_counter()
         _msk("run", str(base / "configs" / "flexion.yaml"))

@@ -21,10 +21,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench
+from _common import SHARED, bench, child_env, copy_configs, make_subject
 
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
 WRAPPER = r"""
 import json, resource, subprocess, sys, time
 import psutil
@@ -46,9 +44,8 @@ print(json.dumps({"s": time.perf_counter() - t0, "cpu_s": ru.ru_utime + ru.ru_st
 
 
 def _timed_run(config: Path, cwd: Path) -> dict:
-    env = {"PYTHONPATH": str(ROOT), "PATH": str(Path(sys.executable).parent)}
     out = subprocess.run([sys.executable, "-c", WRAPPER, sys.executable, "-m", "msk_pipeline.cli", "-q", "run",
-                          str(config)], cwd=cwd, env=env, check=True, capture_output=True, text=True).stdout
+                          str(config)], cwd=cwd, env=child_env(), check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
@@ -67,15 +64,8 @@ def _report(name: str, res: dict, log: Path) -> None:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
-        subprocess.run([sys.executable, str(ROOT / "scripts" / "make_synthetic_subject.py"), "--out",
-                        str(base / "data" / "raw" / "synthetic_shoulder")], check=True, stdout=subprocess.DEVNULL)
-        configs = base / "configs"
-        (configs / "subjects").mkdir(parents=True)
-        for name in ("abduction", "flexion", "bodyparts3d_abduction"):
-            (configs / f"{name}.yaml").write_text((ROOT / "configs" / f"{name}.yaml").read_text())
-        for name in ("synthetic_shoulder", "bodyparts3d"):
-            text = (ROOT / "configs" / "subjects" / f"{name}.yaml").read_text()
-            (configs / "subjects" / f"{name}.yaml").write_text(text.replace("../../../shared/", f"{SHARED}/"))
+        make_subject(base)
+        configs = copy_configs(base / "configs")
         processed = base / "data" / "processed"
         _report("bundled_abduction_fresh", _timed_run(configs / "abduction.yaml", base),
                 processed / "abduction" / "msk.log")

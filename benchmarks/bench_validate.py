@@ -20,11 +20,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import bench
+from _common import bench, child_env, copy_configs, make_subject
 
 from msk_pipeline.io.cache import CACHE_DIR
 
-ROOT = Path(__file__).resolve().parents[1]
 VALIDATE = """
 import resource, sys, time
 from msk_pipeline.config.load import load_run_config
@@ -37,19 +36,17 @@ print(time.perf_counter() - t0, time.process_time() - c0, resource.getrusage(res
 
 
 def _python(*args: str, cwd: Path) -> str:
-    env = {"PYTHONPATH": str(ROOT), "PATH": str(Path(sys.executable).parent)}
-    return subprocess.run([sys.executable, *args], cwd=cwd, env=env, check=True, capture_output=True,
+    return subprocess.run([sys.executable, *args], cwd=cwd, env=child_env(), check=True, capture_output=True,
                           text=True).stdout
 
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
-        _python(str(ROOT / "scripts" / "make_synthetic_subject.py"), "--out",
-                str(base / "data" / "raw" / "synthetic_shoulder"), cwd=base)
+        make_subject(base)
         for frames, step in ((91, "1"), (151, "0.6")):
             configs = base / f"f{frames}" / "configs"
-            shutil.copytree(ROOT / "configs", configs)
+            copy_configs(configs)
             shutil.copytree(base / "data" / "raw", configs.parent / "data" / "raw")
             config = configs / "abduction.yaml"
             config.write_text(config.read_text().replace("step_deg: 1,", f"step_deg: {step},"))

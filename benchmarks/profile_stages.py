@@ -16,23 +16,21 @@ import argparse
 import cProfile
 import io
 import pstats
-import shutil
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
+sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
+
+from _common import ROOT, SHARED, copy_configs
+
 PROFILED = ("clean-mesh", "validate")
 
 
 def _mirror(base: Path) -> None:
     """configs/ (mesh paths into ../shared made absolute) and data/raw (linked) under ``base``."""
-    shutil.copytree(ROOT / "configs", base / "configs")
-    for subject in (base / "configs" / "subjects").glob("*.yaml"):
-        text = subject.read_text(encoding="utf-8")
-        subject.write_text(text.replace("../../../shared/", f"{SHARED}/"), encoding="utf-8")
+    copy_configs(base / "configs")
     (base / "data").mkdir()
     (base / "data" / "raw").symlink_to(ROOT / "data" / "raw", target_is_directory=True)
 
@@ -81,7 +79,6 @@ def main() -> int:
     if not SHARED.is_dir() and not args.configs:
         print(f"# {SHARED} absent: BodyParts3D not profiled")
     args.out.mkdir(parents=True, exist_ok=True)
-    sys.path.insert(0, str(ROOT))
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
         _mirror(base)
