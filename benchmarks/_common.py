@@ -10,10 +10,8 @@ import sys
 import time
 from pathlib import Path
 
-from msk_pipeline.core.optimisation import warm_up
-
 __all__ = ["ROOT", "SHARED", "backends", "bench", "child_env", "copy_configs", "cpu_time", "make_subject",
-           "median_time", "warm_up"]
+           "median_time"]
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared"
@@ -70,7 +68,7 @@ def bench(name: str, value: float, unit: str, backend: str | None = None) -> Non
 
 def backends():
     """Each available implementation of the interior point ("numpy", then "numba" if it imports
-    and ``MSK_NUMBA`` is not 0), selected in turn, each warmed up (:func:`warm_up`).  Yields the
+    and ``MSK_NUMBA`` is not 0), selected in turn, each warmed up (``optimisation.warm_up``).  Yields the
     backend's name."""
     import os
 
@@ -85,7 +83,7 @@ def backends():
             if optimisation.backend() != name:
                 print(f"# backend {name} not available (pip install -e '.[fast]')", flush=True)
                 continue
-            warm_up()
+            optimisation.warm_up()
             yield name
     finally:
         if saved is None:

@@ -61,17 +61,16 @@ def main():
     for backend in backends():
         for n_lines, repeat in ((12, 31), (1000, 5)):
             arms, m_req, cap, pcsa = problem(n_lines)
-            res = static_optimisation(arms, m_req, cap, pcsa)
+            solve = partial(static_optimisation, arms, m_req, cap, pcsa)
+            res = solve()
             name = f"optimisation_91x{n_lines}"
-            bench(f"{name}_s", median_time(partial(static_optimisation, arms, m_req, cap, pcsa), repeat=repeat), "s",
-                  backend)
-            bench(f"{name}_cpu_s", cpu_time(partial(static_optimisation, arms, m_req, cap, pcsa), repeat=repeat), "s",
-                  backend)
+            bench(f"{name}_s", median_time(solve, repeat=repeat), "s", backend)
+            bench(f"{name}_cpu_s", cpu_time(solve, repeat=repeat), "s", backend)
             bench(f"{name}_frames_needing_reserve", int(res.needs_reserve.sum()), "frames", backend)
             bench(f"{name}_max_iterations", int(res.iterations.max()), "iterations", backend)
             bench(f"{name}_movement_axis_s",
-                  median_time(partial(static_optimisation, arms, m_req, cap, pcsa, enforce="movement_axis",
-                                      axis=[0.0, 0.0, 1.0]), repeat=repeat), "s", backend)
+                  median_time(partial(solve, enforce="movement_axis", axis=[0.0, 0.0, 1.0]), repeat=repeat), "s",
+                  backend)
 
 
 if __name__ == "__main__":

@@ -26,11 +26,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import backends, bench, warm_up
+from _common import backends, bench
 
 from msk_pipeline.config.load import load_run_config
 from msk_pipeline.config.sensitivity import SensitivityConfig
-from msk_pipeline.core.optimisation import backend
+from msk_pipeline.core.optimisation import backend, warm_up
 from msk_pipeline.stages.sensitivity import run_sensitivity
 
 
