@@ -22,8 +22,8 @@ def part_midpoints(torus_h: np.ndarray, part_index: np.ndarray, n_parts: int) ->
     """Midpoint ``M_b`` (Eq. 7.14) of each part's original torus centres, shape (P, 3)."""
     sums = np.zeros((n_parts, 3))
     np.add.at(sums, part_index, torus_h)
-    counts = np.bincount(part_index, minlength=n_parts)
-    return sums / np.repeat(np.maximum(counts, 1), 3).reshape(n_parts, 3).astype(float)
+    counts = np.bincount(part_index, minlength=n_parts)[:, None]
+    return sums / np.maximum(counts, 1)
 
 
 def bulged_centres(torus_h: np.ndarray, part_index: np.ndarray, k: np.ndarray,
