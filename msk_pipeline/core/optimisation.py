@@ -204,8 +204,8 @@ def _schur(BD: Lines | Arr, Bk: Lines | Arr, diag_add: Arr | float) -> list[list
     return S
 
 
-def _dot_lines(Bk: Lines, lam: Lines | Arr) -> Arr:
-    """``sum_k Bk[k] lam[k]``: (n, F) from k arrays (n, F) and k arrays (F,)."""
+def _dot_lines(Bk: Lines | Arr, lam: Lines | Arr) -> Arr:
+    """``sum_k Bk[k] lam[k]``: (n, F) from k arrays (n, F) and k arrays (F,) (or stacked), summed in k order."""
     out = Bk[0] * lam[0]
     for Bj, lj in zip(Bk[1:], lam[1:], strict=True):
         out = out + Bj * lj
@@ -391,7 +391,7 @@ def _interior_point_numpy(B: Arr, b: Arr, u: Arr, p: float, inv2w: float, tol: t
     for _ in range(max_iter):
         x = v[0]
         d1, d2 = _cost_derivatives(x, p)
-        r_d = d1 - _dot(Bk, lam) - z[0] + z[1]
+        r_d = d1 - _dot_lines(Bk, lam) - z[0] + z[1]
         r_p = bk - (Bk * x).sum(1) - inv2w * lam
         mu = (v * z).sum((0, 1)) * inv_two_n
         scale_d = 1.0 + z.max((0, 1))
@@ -443,11 +443,6 @@ def _interior_point_numpy(B: Arr, b: Arr, u: Arr, p: float, inv2w: float, tol: t
             iters, conv_out)
 
 
-def _dot(Bk: Arr, lam: Arr) -> Arr:
-    """``sum_k Bk[k] lam[k]``, (n, F) from Bk (k, n, F) and lam (k, F), summed in k order."""
-    return (Bk * lam[:, None, :]).sum(0)
-
-
 @dataclass(frozen=True)
 class _Newton:
     """One iterate of :func:`_interior_point`: its Newton directions and step lengths."""
@@ -467,7 +462,7 @@ class _Newton:
         w = target / self.v - self.z                          # (2, n, F)
         g = w[0] - w[1] - self.r_d
         dlam = np.array(self.solve(list(self.r_p - (self.BD * g).sum(1))))
-        dx = (g + _dot(self.Bk, dlam)) * self.Dinv
+        dx = (g + _dot_lines(self.Bk, dlam)) * self.Dinv
         dv = np.stack([dx, -dx])
         return dv, dlam, w - self.zv * dv
 
