@@ -18,7 +18,7 @@ from msk_pipeline.core.bulging import any_inside_bone, bone_correction, bulged_c
 from msk_pipeline.core.flags import PathFlag
 from msk_pipeline.core.model import A_REST, ShoulderModel
 from msk_pipeline.core.paths.base import PathResult, humerus_result, lines_to_global
-from msk_pipeline.core.wrap.torus import WrapSide, _Arc, _arc, _geometry, wrap_lengths, wrap_side
+from msk_pipeline.core.wrap.torus import WrapSide, _Arc, _arc, _geometry, _spread, wrap_lengths, wrap_side
 from msk_pipeline.errors import InputError
 
 
@@ -81,13 +81,6 @@ def radius_rule(height: ArrayLike, rest_height: ArrayLike, rule: str = "smooth")
     if rule == "rest":
         return np.broadcast_to(h0, np.broadcast(h, h0).shape).copy()
     raise InputError(f"torus_radius must be one of {TORUS_RADIUS_RULES}, not {rule!r}")
-
-
-def _spread(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    """``a`` broadcast to ``shape``, as a new contiguous array."""
-    out = np.empty(shape)
-    out[...] = a
-    return out
 
 
 def pose_radius(model: ShoulderModel, origin_h: np.ndarray, rule: str = "smooth") -> np.ndarray:

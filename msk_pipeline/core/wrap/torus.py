@@ -157,11 +157,17 @@ def _geometry(x: np.ndarray, y: np.ndarray, z: np.ndarray, d: np.ndarray,
     return e1, centre, q_t, direction
 
 
+def _spread(a: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``a`` broadcast to ``shape``, as a new contiguous array (numpy iterates a broadcast
+    operand slowly)."""
+    out = np.empty(shape)
+    out[...] = a
+    return out
+
+
 def _times(s: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``s * v`` for ``s`` of shape S and ``v`` (3,) + S, with ``s`` spread to the shape of ``v``
-    first (numpy iterates a broadcast operand slowly)."""
-    out = np.empty_like(v)
-    out[...] = s
+    """``s * v`` for ``s`` of shape S and ``v`` (3,) + S, with ``s`` spread to the shape of ``v`` first."""
+    out = _spread(s, v.shape)
     out *= v
     return out
 
@@ -174,10 +180,8 @@ def _components(p_t: np.ndarray, radius: ArrayLike) -> tuple[np.ndarray, np.ndar
     return d, R, _arc(d, p_t[..., 2].copy(), R)
 
 
-def wrap_lengths(p_t: ArrayLike, radius: ArrayLike, *, with_flags: bool = False) -> tuple[np.ndarray, ...]:
+def wrap_lengths(p_t: ArrayLike, radius: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """(straight, arc) of :func:`wrap_side` alone, the same values at a fraction of the work.
-
-    ``with_flags``: also its ``flags``, (straight, arc, flags).
 
     >>> import numpy as np
     >>> p, r = np.array([0.03, 0.01, 0.04]), np.array(0.02)
@@ -186,8 +190,6 @@ def wrap_lengths(p_t: ArrayLike, radius: ArrayLike, *, with_flags: bool = False)
     True
     """
     _, _, a = _components(np.asarray(p_t, dtype=float), radius)
-    if with_flags:
-        return a.straight, a.arc, a.flags
     return a.straight, a.arc
 
 
