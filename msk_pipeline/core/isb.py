@@ -381,12 +381,11 @@ def recorded_motion(landmarks: Mapping[str, np.ndarray], time_s: np.ndarray, *, 
 
 
 def glenohumeral_motion(angles_rad: np.ndarray, time_s: np.ndarray, *, name: str,
-                        elbow_rad: np.ndarray | None = None, scapula: np.ndarray | None = None,
-                        gimbal_rad: float = 1e-6) -> RecordedMotion:
+                        elbow_rad: np.ndarray | None = None, gimbal_rad: float = 1e-6) -> RecordedMotion:
     """The :class:`RecordedMotion` of gleno-humeral Y-X-Y coordinates (F, 3) rad (plane of elevation,
     elevation, axial rotation, as :func:`yxy_matrix`: the ISB humerus frame in the ISB scapula frame)
-    with the scapula fixed in the thorax at ``scapula`` (3, 3; default: the thorax's axes, so that the
-    model frame is the thorax frame and zero coordinates are the model's rest) and gravity along the
+    with the scapula fixed in the thorax along the thorax's axes (so that the model frame is the
+    thorax frame and zero coordinates are the model's rest) and gravity along the
     thorax's -Y.  The same as :func:`recorded_motion` of markers moving the humerus by these angles
     on that still scapula.  ``elbow_rad`` (F,): elbow flexion (None: the forearm taken extended).
     """
@@ -394,8 +393,7 @@ def glenohumeral_motion(angles_rad: np.ndarray, time_s: np.ndarray, *, name: str
     n = len(angles)
     if angles.shape != (n, 3):
         raise InputError(f"need (F, 3) gleno-humeral angles, got shape {angles.shape}", field="coordinates")
-    s = np.eye(3) if scapula is None else np.asarray(scapula, dtype=float)
-    scap = np.tile(s, (n, 1, 1))
+    scap = np.tile(np.eye(3), (n, 1, 1))
     seg = {"thorax": np.tile(np.eye(3), (n, 1, 1)), "scapula": scap,
            "humerus": scap @ yxy_matrix(angles[:, 0], angles[:, 1], angles[:, 2])}
     elbow = np.full(n, np.nan) if elbow_rad is None else np.asarray(elbow_rad, dtype=float)
