@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from msk_pipeline.config.run import CoordinateNames
 from msk_pipeline.core import isb
 from msk_pipeline.core.recorded import RecordedMotion
 from msk_pipeline.core.signal import GapTooLongError, fill_gaps, lowpass_zero_lag, movement_phases, resample
@@ -268,24 +269,33 @@ def motion_from_trial(trial: MarkerTrial, marker_map: dict, *, name: str, max_ga
     if window == "whole":
         return isb.recorded_motion(positions, time_s, name=name, gravity=gravity), replace(lm, positions=positions)
     elevation = np.degrees(isb.euler_yxy(isb.segment_orientations(positions)["humerus"])[:, 1])
-    try:
-        phases = movement_phases(time_s, elevation, threshold_deg=threshold_deg)
-    except InputError as exc:
-        raise InputError(exc.message, file=trial.source, field="window") from None
-    cut = {"raising": phases.raising(), "lowering": phases.lowering(),
-           "movement": slice(phases.onset_frame, phases.end_frame + 1)}[window]
+    cut = _window_cut(time_s, elevation, window, threshold_deg, trial.source)
     motion = isb.recorded_motion(positions, time_s, name=name, gravity=gravity, reference_frame=cut.start)
-    fields = {f: getattr(motion, f)[cut] for f in ("time_s", "rotation", "omega", "alpha", "gravity_dir",
-                                                    "elevation_axis", "thorax_axes", "humerothoracic_deg",
-                                                    "scapulothoracic_deg", "glenohumeral_deg", "elbow_flexion_deg")}
     landmarks = replace(lm, positions={k: v[cut] for k, v in positions.items()})
-    return replace(motion, reference_frame=0, **fields), landmarks
+    return replace(_cut_frames(motion, cut), reference_frame=0), landmarks
+
+
+def _window_cut(time_s: np.ndarray, elevation_deg: np.ndarray, window: str, threshold_deg: float,
+                source: str) -> slice:
+    """The frames of ``window`` (not ``whole``) by :func:`~msk_pipeline.core.signal.movement_phases`."""
+    try:
+        phases = movement_phases(time_s, elevation_deg, threshold_deg=threshold_deg)
+    except InputError as exc:
+        raise InputError(exc.message, file=source, field="window") from None
+    return {"raising": phases.raising(), "lowering": phases.lowering(),
+            "movement": slice(phases.onset_frame, phases.end_frame + 1)}[window]
+
+
+def _cut_frames(motion: RecordedMotion, cut: slice) -> RecordedMotion:
+    """``motion`` at the frames ``cut`` (its per-frame fields sliced)."""
+    return replace(motion, **{f: getattr(motion, f)[cut] for f in (
+        "time_s", "rotation", "omega", "alpha", "gravity_dir", "elevation_axis", "thorax_axes",
+        "humerothoracic_deg", "scapulothoracic_deg", "glenohumeral_deg", "elbow_flexion_deg")})
 
 
 #: gleno-humeral coordinate columns of a ``.mot``/``.sto`` by default: the names of the thoracoscapular
 #: model (Seth et al. 2019, its GlenoHumeral joint; the ``ik_*`` columns of seth2019_derived_100Hz.csv)
-DEFAULT_COORDINATES = {"plane": "plane_elv", "elevation": "shoulder_elv", "axial": "axial_rot",
-                       "elbow": "elbow_flexion"}
+DEFAULT_COORDINATES = CoordinateNames().model_dump()
 
 
 def motion_from_coordinates(trial: CoordinateTrial, coordinates: dict[str, str] | None = None, *, name: str,
@@ -324,22 +334,11 @@ def motion_from_coordinates(trial: CoordinateTrial, coordinates: dict[str, str] 
             raise InputError(exc.message, file=trial.source, field="cutoff_hz") from None
     if rate_hz is not None:
         time_s, values = resample(time_s, values, rate_hz)
-    cut = slice(0, len(time_s))
-    if window != "whole":
-        try:
-            phases = movement_phases(time_s, np.degrees(values[:, 1]), threshold_deg=threshold_deg)
-        except InputError as exc:
-            raise InputError(exc.message, file=trial.source, field="window") from None
-        cut = {"raising": phases.raising(), "lowering": phases.lowering(),
-               "movement": slice(phases.onset_frame, phases.end_frame + 1)}[window]
+    cut = None if window == "whole" else _window_cut(time_s, np.degrees(values[:, 1]), window, threshold_deg,
+                                                     trial.source)
     try:
         motion = isb.glenohumeral_motion(values[:, :3], time_s, name=name,
                                          elbow_rad=values[:, 3] if with_elbow else None)
     except InputError as exc:
         raise InputError(exc.message, file=trial.source, field=exc.field) from None
-    if cut == slice(0, len(time_s)):
-        return motion
-    fields = {f: getattr(motion, f)[cut] for f in ("time_s", "rotation", "omega", "alpha", "gravity_dir",
-                                                    "elevation_axis", "thorax_axes", "humerothoracic_deg",
-                                                    "scapulothoracic_deg", "glenohumeral_deg", "elbow_flexion_deg")}
-    return replace(motion, **fields)
+    return motion if cut is None else _cut_frames(motion, cut)
