@@ -18,7 +18,7 @@ import scipy.sparse
 import scipy.sparse.csgraph
 import trimesh
 
-from msk_pipeline.mesh.queries import cached, group_max_distance
+from msk_pipeline.mesh.queries import cached, group_max_distance, used_vertices
 
 #: Column order of :func:`mesh_metrics` (and of ``mesh_report.csv``).
 METRIC_KEYS = ("n_vertices", "n_faces", "edge_min_mm", "edge_median_mm", "edge_max_mm",
@@ -44,17 +44,6 @@ def edge_counts(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndar
     n = np.int64(max(n_vertices, 1))
     ukey, counts = np.unique(e[:, 0] * n + e[:, 1], return_counts=True)
     return np.stack([ukey // n, ukey % n], axis=1), counts
-
-
-def used_vertices(faces: np.ndarray, n_vertices: int) -> np.ndarray:
-    """Sorted indices of the vertices that ``faces`` use (``np.unique(faces)``, in linear time).
-
-    >>> used_vertices(np.array([[4, 1, 2], [2, 1, 0]]), 6).tolist()
-    [0, 1, 2, 4]
-    """
-    mask = np.zeros(int(n_vertices), dtype=bool)
-    mask[np.asarray(faces).ravel()] = True
-    return np.flatnonzero(mask)
 
 
 def face_components(mesh: trimesh.Trimesh) -> np.ndarray:

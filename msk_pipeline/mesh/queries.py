@@ -92,9 +92,20 @@ def keep_inside_grid(mesh: trimesh.Trimesh, store: BytesStore, code: str) -> boo
     return False
 
 
+def used_vertices(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Sorted indices of the vertices that ``faces`` use (``np.unique(faces)``, in linear time).
+
+    >>> used_vertices(np.array([[4, 1, 2], [2, 1, 0]]), 6).tolist()
+    [0, 1, 2, 4]
+    """
+    mask = np.zeros(int(n_vertices), dtype=bool)
+    mask[np.asarray(faces).ravel()] = True
+    return np.flatnonzero(mask)
+
+
 def _vertex_tree(mesh: trimesh.Trimesh) -> tuple[cKDTree, np.ndarray]:
     """A KD-tree of the referenced vertices and their indices into ``mesh.vertices``."""
-    used = np.unique(np.asarray(mesh.faces).ravel())
+    used = used_vertices(mesh.faces, len(mesh.vertices))
     return cKDTree(np.asarray(mesh.vertices, dtype=float)[used]), used
 
 

@@ -60,8 +60,8 @@ from msk_pipeline.mesh.metrics import (
     edge_counts,
     face_components,
     mesh_metrics,
-    used_vertices,
 )
+from msk_pipeline.mesh.queries import used_vertices
 
 #: Faces of an equilateral triangle of unit edge per unit area: 1 / (sqrt(3) / 4).
 _FACES_PER_AREA = 4.0 / np.sqrt(3.0)
