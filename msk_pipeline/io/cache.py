@@ -143,7 +143,7 @@ def store(run, stage, key: str, written: list) -> None:
 
 def _feed(h, value) -> None:
     """Hash ``value`` into ``h``, its type and structure included (so ``1`` and ``"1"`` differ)."""
-    if isinstance(value, np.ndarray) or isinstance(value, np.generic):
+    if isinstance(value, (np.ndarray, np.generic)):
         a = np.asarray(value)
         if a.dtype == object:
             h.update(b"O%d:" % a.ndim + repr(a.shape).encode())

@@ -43,7 +43,7 @@ STAGE = "validate"
 OPTIONAL = ("moment_arms.csv", "simulation.csv", "derived_parameters.csv", "paths.npz", "crossings.csv",
             "moments.csv", "plausibility.csv", "sensitivity_oat.csv", "sensitivity_sobol.csv", "sensitivity_morris.csv")
 FORMATS = ("png", "svg")
-ORDER = ["role", "source", "quantity", "movement", "part", "line_id", "path_model"]
+ORDER = R.ORDER
 
 
 def user_reference_dirs(run: Run) -> list[Path]:

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import base64
 import gzip
-import hashlib
 from collections.abc import Mapping
 
 import numpy as np
 
 from msk_pipeline.core.model import A_REST
+from msk_pipeline.io.atomic import sha256_bytes
 from msk_pipeline.io.cache import BytesStore
 
 #: faces kept per bone (decimated for the view; the checks use the full meshes)
@@ -154,7 +154,7 @@ def _packed(js: str, cache: BytesStore | None) -> bytes:
     """plotly.js gzip-compressed (level 9, no time stamp) and base64-encoded, kept in ``cache`` under the
     sha256 of the script (a second run of the same plotly does not compress it again)."""
     data = js.encode("utf-8")
-    key = "plotlyjs-" + hashlib.sha256(data).hexdigest()
+    key = "plotlyjs-" + sha256_bytes(data)
     if cache is not None and (packed := cache.get(key)) is not None:
         return packed
     packed = base64.b64encode(gzip.compress(data, compresslevel=9, mtime=0))

@@ -122,7 +122,7 @@ def force_rate_warnings(sim: Mapping[str, np.ndarray], movement: str) -> list[di
     return rows
 
 
-def crossing_warnings(crossings: pd.DataFrame, sim: Mapping[str, np.ndarray], movement: str) -> list[dict]:
+def crossing_warnings(crossings: pd.DataFrame, movement: str) -> list[dict]:
     """One row per part whose lines pass their torus plane during the trial (crossings.csv)."""
     rows = []
     done = crossings[np.isfinite(pd.to_numeric(crossings["crossing_deg"], errors="coerce"))]
@@ -173,7 +173,7 @@ def recorded_warnings(sim: Mapping[str, np.ndarray], movement: str, *, moments: 
     if simulation is not None and "force_n" in simulation:
         rows += negative_force_warnings(simulation, movement)
     if crossings is not None and len(crossings):
-        rows += crossing_warnings(crossings, sim, movement)
+        rows += crossing_warnings(crossings, movement)
     out = pd.DataFrame(rows, columns=WARNING_COLUMNS)
     return out.sort_values(["code", "movement", "subject"], kind="stable").reset_index(drop=True)
 
