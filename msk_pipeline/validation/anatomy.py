@@ -70,11 +70,6 @@ def _sample(p: np.ndarray, sub: int) -> tuple[np.ndarray, np.ndarray]:
     return samples.reshape(lead + (-1, 3)), np.array(weights).reshape(lead + (-1,))
 
 
-def _inside(mesh: trimesh.Trimesh, pts: np.ndarray) -> np.ndarray:
-    """``mesh.contains``, ray-tested only near the surface (:func:`msk_pipeline.mesh.queries.contains`)."""
-    return contains(mesh, pts)
-
-
 def _distance(mesh: trimesh.Trimesh, pts: np.ndarray) -> np.ndarray:
     pts = np.asarray(pts, dtype=float).reshape(-1, 3)
     if len(pts) == 0:
@@ -102,7 +97,7 @@ def path_envelope_share(points: np.ndarray, line_ids, line_parts, envelopes: dic
     rows = []
     for i, (lid, part) in enumerate(zip(line_ids, line_parts, strict=True)):
         mesh = envelopes[part]
-        ins = _inside(mesh, samples[i])
+        ins = contains(mesh, samples[i])
         out = samples[i][~ins]
         total = float(weights[i].sum())
         inside_len = float(weights[i][ins].sum())
@@ -173,7 +168,7 @@ def bone_penetration(points: np.ndarray, rotation: np.ndarray, bones: dict, *, l
             fi, li, ki, local = _samples_near(p, seg, t, mesh.bounds, to_rest)
             ins = np.zeros(shape, dtype=bool)
             m = (ki[:, None] * sub + np.arange(sub)).ravel()
-            flag = _inside(mesh, local)
+            flag = contains(mesh, local)
             ins[np.repeat(fi, sub), np.repeat(li, sub), m] = flag
             group = (np.repeat(fi, sub) * shape[1] + np.repeat(li, sub))[flag]   # (frame, line) of each inside sample
             inside_len[name][fs] = (weights * ins).sum(axis=-1)
@@ -226,7 +221,7 @@ def attachment_checks(points: np.ndarray, *, line_ids, attachment: str, bone_nam
     for i, lid in enumerate(line_ids):
         mesh = bones[bone_names[i]]
         dist = float(_distance(mesh, pts[i:i + 1])[0])
-        inside = bool(_inside(mesh, pts[i:i + 1])[0])
+        inside = bool(contains(mesh, pts[i:i + 1])[0])
         in_region = None
         if regions is not None and regions[i] is not None:
             lo, hi = regions[i]

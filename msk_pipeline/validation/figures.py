@@ -55,8 +55,6 @@ class FigureInputs:
     paths: dict | None = None                  # paths.npz
     bones: dict | None = None                  # bone meshes, global frame, m, rest pose
     penetration: pd.DataFrame | None = None    # anatomy_penetration
-    simulation: dict | None = None             # simulation.npz (a recorded movement's figures)
-    moment_arms: pd.DataFrame | None = None    # moment_arms.csv (a recorded movement's figures)
     moments: pd.DataFrame | None = None        # moments.csv
 
 
@@ -473,9 +471,6 @@ def build_figures(inp: FigureInputs, *, formats=("png", "svg"), cache: BytesStor
 
     ``cache`` (get and put bytes by key: ``msk_pipeline.io.cache.ValueCache``) keeps the figures of the
     entries with ``depends`` between runs (the bytes that would be drawn)."""
-    if inp.kinematics is not None and inp.kinematics.is_recorded and inp.simulation is not None:
-        from msk_pipeline.validation.recorded_figures import recorded_figures  # against time (issue 13)
-        return recorded_figures(inp.simulation, inp.moment_arms, movement=inp.movement, formats=formats), []
     views, notes = _views(inp)
     keys = {"movement": sorted(inp.curves["movement"].unique()), "part": list(PARTS), "run": [inp.movement]}
     figures = [_figure(entry, inp, views, key, formats, cache)
