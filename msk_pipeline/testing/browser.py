@@ -78,8 +78,6 @@ def open_report(html: str, tmp: Path, screenshot: Path | None = None) -> dict[st
     return attrs
 
 
-
-
 def first_screen_problems(got: dict[str, str]) -> list[str]:
     """What a reader would miss: broken images, script errors, outside fetches, a summary not on the first screen."""
     problems = []

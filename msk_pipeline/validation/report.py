@@ -310,7 +310,7 @@ def _cited(references: pd.DataFrame) -> pd.DataFrame:
     if references is None or references.empty or "citation" not in references:
         return references
     return references.assign(cited_as=references["citation"].map(short_citation))[
-        ["cited_as", *[c for c in references.columns]]]
+        ["cited_as", *references.columns]]
 
 
 _RANK = {"agrees": 2, "partly": 1, "disagrees": 0}
