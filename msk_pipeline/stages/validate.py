@@ -109,15 +109,15 @@ def _moment(folder: RunFolder, run: Run) -> pd.DataFrame | None:
 
 
 def _warnings(run: Run, t: dict, anatomy: dict | None) -> pd.DataFrame:
-    """The plausibility warnings of the run (model.warnings) from its tables."""
+    """The plausibility warnings of a configured run (model.warnings; its scapula fixed, the default) from its
+    tables (a recorded run's: validation.recorded)."""
     paths = t.get("paths.npz")
     return run_warnings(movement=run.config.movement.name, moments=t.get("moments.csv"),
                         plausibility=t.get("plausibility.csv"),
                         simulation=t.get("simulation.csv"), moment_arms=t.get("moment_arms.csv"),
                         penetration=anatomy.get("anatomy_penetration") if anatomy else None,
                         angles_deg=None if paths is None else paths["angles_deg"],
-                        rotation=None if paths is None else paths["rotation"],
-                        scapula_fixed=True)     # a configured movement (a recorded one: validation.recorded)
+                        rotation=None if paths is None else paths["rotation"])
 
 
 def _write(run: Run, folder: RunFolder, inputs: dict, tables: dict, figures: list) -> list[Path]:
