@@ -365,7 +365,7 @@ def test_the_3d_view_moves_the_humerus_with_the_insertions():
     marker.apply_translation(res.points[0, 0, end])                      # on the humerus at rest (0 deg)
     fig = I.pose_view(paths, {"humerus": marker, "scapula": trimesh.creation.box((0.01, 0.01, 0.01))}, every=5)
     shown = [int(a) for a in [f.name for f in fig.frames]]
-    assert shown == [*range(0, 91, 10), 90][:-1] and len(kin.angles_deg) == 46      # every 5th frame and the last
+    assert shown == list(range(0, 91, 10)) and len(kin.angles_deg) == 46      # every 5th frame and the last
     assert [s["label"] for s in fig.layout.sliders[0].steps] == [f.name for f in fig.frames]
     for frame in fig.frames:
         i = int(np.flatnonzero(kin.angles_deg == float(frame.name))[0])
